@@ -1,0 +1,97 @@
+"""Communication channel: a forward (master → slave) and a backward (slave → master) delay line.
+
+Each line carries one flat float vector per control tick (the sender's outbox: named signals
+packed by the loop) as a *packet* ``(send time, arrival time, payload)``. The receiver holds the
+newest packet **by send time** that has arrived, and drops older packets that arrive late
+(out-of-order arrivals under jitter). A lost packet never arrives, so the receiver keeps holding
+the last one. Before anything has arrived the receiver holds ``initial`` — the delay-differential
+theory's convention ``x(t) = x(0)`` for ``t < 0``.
+
+Timing semantics (``[channel] timing``)
+---------------------------------------
+``"packet"`` (default)
+    The packet sent at ``t_j = j·dt`` is assigned the delay ``τ(t_j)`` (delay as a function of
+    **send** time) and arrives at ``t_j + τ(t_j)``. The loop reads, then sends, in each tick, so a
+    packet is visible at tick ``j + max(1, ceil(τ/dt))``: 0.05 s at dt = 1 ms is seen 50 ticks
+    later, a zero delay at the next tick. This is what a network does, and it is the only
+    semantics under which ``buffered`` delays and packet reordering exist.
+``"theory"``
+    The receiver at ``t_k = k·dt`` reads ``x(t_k − τ(t_k))`` (delay as a function of **receive**
+    time), as in Delgado et al. eq. (4) and Do & Namerikawa eq. (25): the sample with
+    ``j = floor(k − τ(t_k)/dt)``, at most ``k − 1``. It is read literally, so it can step back
+    in send time if ``τ`` grows faster than time (``τ̇ > 1``, which those papers exclude).
+    Loss still removes samples (the reader keeps the last sample it could read).
+For a constant delay both give the same samples.
+
+Delay profiles (``kind``; every line may add ``loss = {...}``)
+--------------------------------------------------------------
+``constant``        ``delay`` (s). T1 ≠ T2 is just two lines with different delays.
+``function``        ``τ(t) = offset + amplitude·sin(ω t + phase)`` (Do & Namerikawa Sec. 6:
+                    offset 0.6, amplitude 0.5, ω = 0.3 rad/s). ``frequency`` (Hz) may replace
+                    ``angular_frequency``.
+``bounded_random``  Delgado et al. eqs (2)-(3): ``τ = h + η(t)``, ``|η| ≤ κ ≤ h``,
+                    ``|τ̇| ≤ d < 1``, optional ``h_max ≥ h + κ``. Seeded (see
+                    :mod:`teleop_sim.channel.profiles` for the generator).
+``jitter``          ``base + J`` with ``J`` i.i.d. per packet (uniform, exponential or normal),
+                    seeded; reorders packets when the jitter exceeds one tick.
+``trace``           replay a CSV ``send_time, delay`` (a measured network trace), file relative
+                    to the scenario's folder.
+``buffered``        Cho & Park Sec. 5: samples are released only when an N-sample buffer is full
+                    (``release = "block"``: the whole buffer is flushed; ``"fifo"``: the oldest
+                    sample leaves), plus an optional transport ``latency``.
+
+Loss (``loss = { kind = ... }``): ``bernoulli`` (i.i.d. with probability ``p``) or
+``gilbert_elliott`` (two-state Markov chain, bursty). Seeded.
+
+Example::
+
+    [channel]
+    timing = "packet"
+    forward = { kind = "constant", delay = 0.05 }
+    backward = { kind = "function", offset = 0.6, amplitude = 0.5, angular_frequency = 0.3,
+                 loss = { kind = "bernoulli", p = 0.1 } }
+    # { kind = "bounded_random", h = 0.25, kappa = 0.2, d = 0.45 }
+    # { kind = "jitter", base = 0.02, distribution = "exponential", scale = 0.005 }
+    # { kind = "trace", file = "traces/udp.csv", beyond = "repeat" }
+    # { kind = "buffered", size = 100, release = "block", latency = 0.001 }
+    # loss = { kind = "gilbert_elliott", p = 0.01, r = 0.25 }   # mean burst 1/r = 4 packets
+
+Cost per tick does not depend on the delay: delays, losses and the index of the held packet
+are drawn / computed for all ticks at :meth:`DelayLine.reset`; ``send`` writes one ring-buffer
+row and ``receive`` copies one row only when the held packet changes.
+"""
+
+from __future__ import annotations
+
+from .line import Channel, ChannelConfig, DelayLine, build_channel
+from .loss import BernoulliLoss, GilbertElliottLoss, LossConfig, draw_losses
+from .profiles import (
+    BoundedRandomDelay,
+    BufferedDelay,
+    ConstantDelay,
+    FunctionDelay,
+    JitterDelay,
+    LineConfig,
+    TraceDelay,
+)
+from .tables import read_numeric_csv, resolve_data_file
+
+__all__ = [
+    "BernoulliLoss",
+    "BoundedRandomDelay",
+    "BufferedDelay",
+    "Channel",
+    "ChannelConfig",
+    "ConstantDelay",
+    "DelayLine",
+    "FunctionDelay",
+    "GilbertElliottLoss",
+    "JitterDelay",
+    "LineConfig",
+    "LossConfig",
+    "TraceDelay",
+    "build_channel",
+    "draw_losses",
+    "read_numeric_csv",
+    "resolve_data_file",
+]

@@ -1,0 +1,307 @@
+"""Delay profiles of one channel line: pydantic schemas and vectorized delay samplers.
+
+Every profile maps an array of times (s, shape (n,)) to delays (s, shape (n,)); the line calls
+it once per reset with the send times (``timing = "packet"``) or the receive times
+(``timing = "theory"``) of all ticks. ``buffered`` is the exception: its delay is a property of
+the sender's buffer, not of time, so it yields release ticks directly (packet timing only).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from ..config import ConfigModel
+from ..errors import ConfigError
+from .loss import LossConfig
+from .tables import check_increasing, read_numeric_csv, resolve_data_file
+
+DelaySampler = Callable[[np.ndarray, np.random.Generator], np.ndarray]
+"""(times (s, shape (n,)), generator) -> delays (s, shape (n,))."""
+
+# Tick conversions accept a delay that lands within 1e-9 ticks of a tick boundary as on it, so
+# 0.05 s / 0.001 s (= 50.000000000000007 in floating point) is exactly 50 ticks.
+TICK_TOL = 1e-9
+
+
+class _Line(ConfigModel):
+    loss: LossConfig | None = Field(
+        default=None, description="packet-loss model of this line; none by default"
+    )
+
+
+class ConstantDelay(_Line):
+    """τ = delay."""
+
+    kind: Literal["constant"] = "constant"
+    delay: float = Field(ge=0.0, allow_inf_nan=False, description="one-way delay (s)")
+
+
+class FunctionDelay(_Line):
+    """τ(t) = offset + amplitude·sin(ω t + phase) (Do & Namerikawa 2010, Sec. 6)."""
+
+    kind: Literal["function"] = "function"
+    offset: float = Field(ge=0.0, allow_inf_nan=False, description="mean delay (s)")
+    amplitude: float = Field(allow_inf_nan=False, description="sinusoid amplitude (s)")
+    angular_frequency: float | None = Field(
+        default=None, ge=0.0, allow_inf_nan=False, description="ω (rad/s)"
+    )
+    frequency: float | None = Field(
+        default=None, ge=0.0, allow_inf_nan=False, description="ω/2π (Hz), instead of ω"
+    )
+    phase: float = Field(default=0.0, allow_inf_nan=False, description="phase at t = 0 (rad)")
+
+    @model_validator(mode="after")
+    def _check(self) -> FunctionDelay:
+        if (self.angular_frequency is None) == (self.frequency is None):
+            raise ValueError(
+                "give exactly one of angular_frequency (rad/s) and frequency (Hz); found "
+                f"angular_frequency={self.angular_frequency}, frequency={self.frequency}"
+            )
+        if self.offset - abs(self.amplitude) < 0.0:
+            raise ValueError(
+                f"delay would go negative: offset - |amplitude| = {self.offset} - "
+                f"{abs(self.amplitude)} < 0; expected offset >= |amplitude|"
+            )
+        return self
+
+    @property
+    def omega(self) -> float:
+        """Angular frequency ω (rad/s)."""
+        if self.angular_frequency is not None:
+            return self.angular_frequency
+        return 2.0 * math.pi * float(self.frequency)  # type: ignore[arg-type]
+
+    @property
+    def max_rate(self) -> float:
+        """max |τ̇| = |amplitude|·ω (-); < 1 keeps packets in order (Do & Namerikawa Ass. 5)."""
+        return abs(self.amplitude) * self.omega
+
+
+class BoundedRandomDelay(_Line):
+    """Delgado et al. 2016 eqs (2)-(3): τ(t) = h + η(t), |η| ≤ κ ≤ h, |τ̇| ≤ d < 1.
+
+    Generator (our choice; the paper only bounds the delay): η is piecewise linear between
+    random waypoints drawn uniformly in [-κ, κ], starting at a uniform η(0); each segment is
+    traversed at a slope drawn uniformly in [d/2, d]. Both bounds therefore hold exactly, also
+    between ticks, and the sampled delays obey |τ_{k+1} - τ_k| ≤ d·dt. κ = 0 or d = 0 gives the
+    constant delay h.
+    """
+
+    kind: Literal["bounded_random"] = "bounded_random"
+    h: float = Field(ge=0.0, allow_inf_nan=False, description="nominal delay h (s)")
+    kappa: float = Field(ge=0.0, allow_inf_nan=False, description="bound κ on |η(t)| (s)")
+    d: float = Field(ge=0.0, lt=1.0, allow_inf_nan=False, description="bound d on |τ̇| (-)")
+    h_max: float | None = Field(
+        default=None, ge=0.0, allow_inf_nan=False, description="bound h_max on τ (s); optional"
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> BoundedRandomDelay:
+        if self.kappa > self.h:
+            raise ValueError(
+                f"kappa = {self.kappa} > h = {self.h}; Delgado eq. (2) needs |η| ≤ κ ≤ h so "
+                "that the delay stays >= 0"
+            )
+        if self.h_max is not None and self.h + self.kappa > self.h_max:
+            raise ValueError(
+                f"h + kappa = {self.h + self.kappa} exceeds h_max = {self.h_max} (eq. (2))"
+            )
+        return self
+
+
+class JitterDelay(_Line):
+    """τ = clip(base + J, 0, max_delay), J i.i.d. per packet.
+
+    ``uniform``: J ~ U[0, scale]; ``exponential``: J ~ Exp(mean = scale); ``normal``:
+    J ~ N(0, scale²), with the total clipped at 0 (so the mean is slightly above ``base`` when
+    ``scale`` is comparable to ``base``).
+    """
+
+    kind: Literal["jitter"] = "jitter"
+    base: float = Field(ge=0.0, allow_inf_nan=False, description="base delay (s)")
+    distribution: Literal["uniform", "exponential", "normal"] = Field(
+        description="distribution of the jitter J"
+    )
+    scale: float = Field(
+        ge=0.0, allow_inf_nan=False, description="width / mean / std of J (s), see class doc"
+    )
+    max_delay: float | None = Field(
+        default=None, ge=0.0, allow_inf_nan=False, description="cap on τ (s); optional"
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> JitterDelay:
+        if self.max_delay is not None and self.max_delay < self.base:
+            raise ValueError(f"max_delay = {self.max_delay} < base = {self.base}")
+        return self
+
+
+class TraceDelay(_Line):
+    """Replay a measured trace: CSV rows ``send_time, delay`` (s), header optional.
+
+    The trace is replayed from its first row at t = 0 (its times are shifted by the first
+    ``send_time``); delay = scale·trace + offset. Between rows: ``linear`` interpolation or
+    ``previous`` (hold the last row). Before the first row the first value holds. Past the last
+    row: ``error`` (the run must fit in the trace), ``hold`` the last value, or ``repeat`` the
+    trace with period ``t_last - t_first + (t_last - t_prev)`` (the last row lasts one step,
+    linear interpolation wraps back to the first value).
+    """
+
+    kind: Literal["trace"] = "trace"
+    file: str = Field(description="CSV file, relative to the scenario file's folder")
+    interpolation: Literal["linear", "previous"] = Field(
+        default="linear", description="how delays between rows are read"
+    )
+    beyond: Literal["error", "hold", "repeat"] = Field(
+        default="error", description="what happens after the trace's last row"
+    )
+    scale: float = Field(
+        default=1.0, gt=0.0, allow_inf_nan=False, description="factor on the trace (-)"
+    )
+    offset: float = Field(default=0.0, ge=0.0, allow_inf_nan=False, description="added delay (s)")
+
+
+class BufferedDelay(_Line):
+    """Cho & Park 2004 Sec. 5: data are sent only when an N-sample buffer is full.
+
+    ``block``: samples j = bN .. bN+N-1 are all released at tick r = bN+N-1 (the send of the
+    sample that fills the buffer), so sample bN+i waits (N-1-i) ticks: the delay is a sawtooth.
+    ``fifo``: the buffer is a queue of N; the sample that makes it full pushes out the oldest,
+    so every sample waits N-1 ticks. Either way the released packets then travel ``latency``.
+    Release happens in the send step of tick r, after that tick's receive, so packets are seen
+    at tick r + max(1, ceil(latency/dt)). With N = 1 both are a plain ``latency`` delay.
+    Packet timing only.
+    """
+
+    kind: Literal["buffered"] = "buffered"
+    size: int = Field(ge=1, description="buffer size N (samples of the control tick)")
+    release: Literal["block", "fifo"] = Field(
+        default="block", description="flush the whole full buffer, or push out the oldest"
+    )
+    latency: float = Field(
+        default=0.0, ge=0.0, allow_inf_nan=False, description="transport delay after release (s)"
+    )
+
+
+LineConfig = Annotated[
+    ConstantDelay | FunctionDelay | BoundedRandomDelay | JitterDelay | TraceDelay | BufferedDelay,
+    Field(discriminator="kind"),
+]
+
+
+def _bounded_random_eta(
+    t: np.ndarray, kappa: float, d: float, rng: np.random.Generator
+) -> np.ndarray:
+    """η(t) of :class:`BoundedRandomDelay` at times ``t`` (s, shape (n,), t >= 0)."""
+    t_end = float(t.max()) if t.size else 0.0
+    batch = 256  # fixed batches: a longer run draws the same prefix of waypoints
+    knot_t = [np.zeros(1)]
+    knot_v = [np.array([rng.uniform(-kappa, kappa)])]
+    last_t, last_v = 0.0, float(knot_v[0][0])
+    while last_t <= t_end:
+        targets = rng.uniform(-kappa, kappa, size=batch)
+        slopes = rng.uniform(0.5 * d, d, size=batch)
+        values = np.concatenate(([last_v], targets))
+        # A zero-length segment (target equal to the current value) has probability zero; the
+        # floor keeps knot times strictly increasing for np.interp anyway.
+        durations = np.maximum(np.abs(np.diff(values)) / slopes, 1e-12)
+        times = last_t + np.cumsum(durations)
+        knot_t.append(times)
+        knot_v.append(targets)
+        last_t, last_v = float(times[-1]), float(targets[-1])
+    return np.interp(t, np.concatenate(knot_t), np.concatenate(knot_v))
+
+
+def _trace_sampler(config: TraceDelay, base_dir: Path | None) -> DelaySampler:
+    what = f"trace delay '{config.file}'"
+    path = resolve_data_file(config.file, base_dir, what=what)
+    table = read_numeric_csv(path, what=what, min_columns=2)
+    if table.shape[1] != 2:
+        raise ConfigError(
+            f"{what}: {path} has {table.shape[1]} columns; expected 2 (send_time, delay)"
+        )
+    times = table[:, 0]
+    delays = table[:, 1]
+    check_increasing(times, what=f"{what} send_time")
+    negative = np.flatnonzero(delays < 0.0)
+    if negative.size:
+        i = int(negative[0])
+        raise ConfigError(f"{what}: data row {i + 1} has delay {delays[i]!r} s; expected >= 0")
+    times = times - times[0]
+    delays = config.scale * delays + config.offset
+    t_last = float(times[-1])
+    period = math.inf
+    if config.beyond == "repeat":
+        if times.size < 2:
+            raise ConfigError(f"{what}: beyond = 'repeat' needs at least 2 rows")
+        step = float(times[-1] - times[-2])
+        period = t_last + step
+        if config.interpolation == "linear":
+            times = np.append(times, period)
+            delays = np.append(delays, delays[0])
+
+    def sample(t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        del rng
+        if config.beyond == "error" and t.size and float(t.max()) > t_last + 1e-9:
+            raise ConfigError(
+                f"{what}: the run needs delays up to t = {float(t.max()):.6g} s but the trace "
+                f"ends at {t_last:.6g} s; use a longer trace or beyond = 'hold' / 'repeat'"
+            )
+        tq = np.mod(t, period) if config.beyond == "repeat" else t
+        if config.interpolation == "linear":
+            return np.interp(tq, times, delays)
+        idx = np.searchsorted(times, tq + 1e-12, side="right") - 1
+        return delays[np.clip(idx, 0, times.size - 1)]
+
+    return sample
+
+
+def make_sampler(config: LineConfig, base_dir: Path | None) -> DelaySampler:
+    """Vectorized delay sampler of ``config`` (not ``buffered``). Loads trace files now."""
+    if isinstance(config, ConstantDelay):
+        value = config.delay
+        return lambda t, rng: np.full(t.shape, value)
+    if isinstance(config, FunctionDelay):
+        off, amp, omega, phase = config.offset, config.amplitude, config.omega, config.phase
+        # max(.., 0) only removes rounding below zero when offset == |amplitude|.
+        return lambda t, rng: np.maximum(off + amp * np.sin(omega * t + phase), 0.0)
+    if isinstance(config, BoundedRandomDelay):
+        h, kappa, d = config.h, config.kappa, config.d
+        if kappa == 0.0 or d == 0.0:
+            return lambda t, rng: np.full(t.shape, h)
+        return lambda t, rng: h + _bounded_random_eta(t, kappa, d, rng)
+    if isinstance(config, JitterDelay):
+        return lambda t, rng: _jitter(config, t.size, rng)
+    if isinstance(config, TraceDelay):
+        return _trace_sampler(config, base_dir)
+    raise ConfigError(f"delay kind '{config.kind}' has no time-based sampler")
+
+
+def _jitter(config: JitterDelay, n: int, rng: np.random.Generator) -> np.ndarray:
+    if config.distribution == "uniform":
+        jitter = rng.uniform(0.0, config.scale, size=n)
+    elif config.distribution == "exponential":
+        jitter = rng.exponential(config.scale, size=n) if config.scale > 0 else np.zeros(n)
+    else:
+        jitter = rng.normal(0.0, config.scale, size=n)
+    upper = math.inf if config.max_delay is None else config.max_delay
+    return np.clip(config.base + jitter, 0.0, upper)
+
+
+def buffered_schedule(config: BufferedDelay, n: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Delays (s) and arrival ticks (int64) of packets 0..n-1 of a ``buffered`` line.
+
+    Release tick r_j (block: the last tick of j's block; fifo: j + N - 1); arrival tick
+    r_j + max(1, ceil(latency/dt)); delay (r_j - j)·dt + latency.
+    """
+    k = np.arange(n, dtype=np.int64)
+    size = config.size
+    release = (k // size) * size + (size - 1) if config.release == "block" else k + (size - 1)
+    travel = max(1, math.ceil(config.latency / dt - TICK_TOL))
+    return (release - k) * dt + config.latency, release + travel

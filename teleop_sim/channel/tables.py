@@ -1,0 +1,92 @@
+"""Numeric CSV tables shared by delay traces (``trace`` delay) and force profiles (``csv``).
+
+Format: comma-separated numbers, one row per sample; blank lines and lines starting with ``#``
+are ignored; a first non-comment line that is not numeric is taken as a header and skipped.
+Every row must have the same number of columns and every value must be finite.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ConfigError
+
+
+def resolve_data_file(file: str | Path, base_dir: Path | None, *, what: str) -> Path:
+    """Absolute path of a data file named in a scenario.
+
+    A relative ``file`` is taken relative to ``base_dir`` (the scenario file's folder), or to the
+    current working directory when ``base_dir`` is None. Raises :class:`ConfigError` if it does
+    not exist.
+    """
+    path = Path(file).expanduser()
+    if not path.is_absolute():
+        path = (Path(base_dir) if base_dir is not None else Path.cwd()) / path
+    if not path.is_file():
+        where = f"relative to {base_dir}" if base_dir is not None else "relative to the cwd"
+        raise ConfigError(f"{what}: file '{file}' not found ({where}: {path})")
+    return path
+
+
+def _parse_row(cells: list[str]) -> list[float] | None:
+    try:
+        return [float(c) for c in cells]
+    except ValueError:
+        return None
+
+
+def read_numeric_csv(path: Path, *, what: str, min_columns: int = 2) -> np.ndarray:
+    """Read ``path`` into a float array of shape (n_rows, n_columns).
+
+    Raises :class:`ConfigError` naming the file and row for: no data rows, ragged rows, fewer
+    than ``min_columns`` columns, a non-numeric cell after the header, NaN or infinite values.
+    """
+    rows: list[list[float]] = []
+    header_allowed = True
+    with Path(path).open(encoding="utf-8") as fh:
+        for lineno, raw in enumerate(fh, start=1):
+            line = raw.strip()
+            if not line or line.startswith("#"):
+                continue
+            cells = [c.strip() for c in line.split(",")]
+            values = _parse_row(cells)
+            if values is None:
+                if header_allowed:
+                    header_allowed = False
+                    continue
+                raise ConfigError(
+                    f"{what}: {path} line {lineno}: expected {len(cells)} numbers, found {line!r}"
+                )
+            header_allowed = False
+            if rows and len(values) != len(rows[0]):
+                raise ConfigError(
+                    f"{what}: {path} line {lineno}: {len(values)} columns, expected "
+                    f"{len(rows[0])} like the first data row"
+                )
+            if not all(math.isfinite(v) for v in values):
+                raise ConfigError(f"{what}: {path} line {lineno}: non-finite value in {line!r}")
+            rows.append(values)
+    if not rows:
+        raise ConfigError(f"{what}: {path} holds no data rows")
+    table = np.asarray(rows, dtype=float)
+    if table.shape[1] < min_columns:
+        raise ConfigError(
+            f"{what}: {path} has {table.shape[1]} column(s); expected at least {min_columns}"
+        )
+    return table
+
+
+def check_increasing(times: np.ndarray, *, what: str) -> None:
+    """Raise :class:`ConfigError` unless ``times`` (shape (n,)) is strictly increasing."""
+    if times.size > 1:
+        steps = np.diff(times)
+        bad = np.flatnonzero(steps <= 0.0)
+        if bad.size:
+            i = int(bad[0]) + 1
+            raise ConfigError(
+                f"{what}: times must be strictly increasing; row {i} has t = {times[i]!r} "
+                f"after t = {times[i - 1]!r}"
+            )

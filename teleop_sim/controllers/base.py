@@ -1,0 +1,122 @@
+"""The site-controller protocol every controller family implements.
+
+A family (``[controller] kind = "..."``) builds a :class:`ControllerPair` — one
+:class:`SiteController` per site. A site controller sees only what its side really has: its own
+arm's sensors (an :class:`~teleop_sim.sites.ArmView`: q, q', q'' of the last step, tip pose,
+interaction force) and the newest packet that has *arrived* over the channel (``inbox``, a flat
+float array laid out by the other side's :class:`Layout`). It declares what it sends (its
+``outbox`` layout). Force loop-back (Cho & Park) is then just the master echoing a received
+signal.
+
+Per control tick k (t = k·dt) the loop calls ``master.step(k, t, inbox_from_slave)`` and
+``slave.step(k, t, inbox_from_master)``; each writes its joint torques into ``self.tau`` (n,) and
+the signals it sends into ``self.outbox``. Before the first tick the loop calls ``reset()``, which
+must fill ``outbox`` with the initial values (the other side holds them until the first packet
+arrives: the theory's x(t) = x(0) for t < 0).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..sites import ArmView
+
+
+class Layout:
+    """Names and sizes of signals in a flat packet payload: ``Layout([("q", 2), ("qd", 2)])``."""
+
+    def __init__(self, fields: Sequence[tuple[str, int]]) -> None:
+        self.fields = tuple((str(n), int(s)) for n, s in fields)
+        self.slices: dict[str, slice] = {}
+        start = 0
+        for name, size in self.fields:
+            if name in self.slices:
+                raise ValueError(f"duplicate signal '{name}' in layout")
+            self.slices[name] = slice(start, start + size)
+            start += size
+        self.width = start
+
+    def __getitem__(self, name: str) -> slice:
+        return self.slices[name]
+
+    def names(self) -> list[str]:
+        return [n for n, _ in self.fields]
+
+
+@dataclass
+class SiteContext:
+    """What a site controller may use: its own arm and the run's clock.
+
+    ``dynamics`` builds (lazily, once) the Pinocchio model of this side's arm file after locking
+    and overrides (:class:`teleop_sim.dynamics.ArmDynamics`).
+    """
+
+    side: str  # "master" or "slave"
+    view: ArmView
+    dt: float
+    n_ticks: int
+    dynamics_factory: Callable[[], object] | None = None
+    _dynamics: object | None = field(default=None, repr=False)
+
+    @property
+    def n(self) -> int:
+        return self.view.n
+
+    def dynamics(self) -> object:
+        if self._dynamics is None:
+            if self.dynamics_factory is None:
+                raise RuntimeError(f"no dynamics model available for the {self.side}")
+            self._dynamics = self.dynamics_factory()
+        return self._dynamics
+
+
+@dataclass
+class PairContext:
+    """Both sides' contexts plus the channel's nominal delays (s), for families that need them.
+
+    ``T1`` (master → slave) and ``T2`` (slave → master) are the nominal constant delays of the
+    scenario (the mean/offset for time-varying profiles); a controller that depends on the delay
+    is documented as such (Do & Namerikawa's delay-rate gain scaling reads the delay signal).
+    """
+
+    master: SiteContext
+    slave: SiteContext
+    T1: float
+    T2: float
+
+
+class SiteController:
+    """Base class: holds ``tau`` (n,), ``outbox`` (layout width,) and optional traces.
+
+    ``traces`` maps a signal name to a preallocated (n_ticks,) or (n_ticks, m) array the
+    controller fills at index k (e.g. variable damping, passivity-observer energy); the loop
+    saves them as ``<side>.ctrl.<name>``.
+    """
+
+    layout: Layout = Layout([])
+
+    def __init__(self, ctx: SiteContext, layout: Layout, peer_layout: Layout) -> None:
+        self.ctx = ctx
+        self.view = ctx.view
+        self.n = ctx.view.n
+        self.layout = layout
+        self.peer = peer_layout
+        self.tau = np.zeros(self.n)
+        self.outbox = np.zeros(layout.width)
+        self.traces: dict[str, np.ndarray] = {}
+
+    def reset(self) -> None:
+        """Prepare for tick 0 and fill ``outbox`` with the initial values."""
+        self.tau[:] = 0.0
+
+    def step(self, k: int, t: float, inbox: np.ndarray) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+@dataclass
+class ControllerPair:
+    master: SiteController
+    slave: SiteController

@@ -1,0 +1,336 @@
+"""The teleoperation loop: one integer clock and a documented step order.
+
+Clock: tick k = 0 .. N−1, t_k = k·Δt with Δt = ``control_period``; each tick runs
+``substeps = control_period / physics_timestep`` MuJoCo steps with the controls held (zero-order
+hold). Delays in seconds become tick counts once, in the channel.
+
+Step order of tick k (MuJoCo's Euler ``mj_step`` split into ``mj_step1`` / ``mj_step2``):
+
+1. ``mj_step1``: kinematics and velocity-dependent terms of the state (q_k, q̇_k).
+2. ``forward.receive(k)``, ``backward.receive(k)``: newest packets arrived by t_k.
+3. master controller, then slave controller: each reads its own arm (q_k, q̇_k, tip pose, and the
+   interaction force and q̈ of step k−1 — a force sensor reads the last physics step) plus its
+   inbox, and writes torques τ_k and its outbox.
+4. ``forward.send(k, outbox_m)``, ``backward.send(k, outbox_s)`` (so a delay of d seconds is
+   seen ceil(d/Δt) ticks later; 0 s at the next tick).
+5. operator force on the hand (muscle profile/task script − hand damping and stiffness),
+   programmed environment force on the tool, Python-side environment forces.
+6. ``mj_step2`` (acceleration, sensors f_k, integration to q_{k+1}); then substeps − 1 more
+   ``mj_step``.
+7. record tick k: (q_k, q̇_k) as read in 1, and τ_k, q̈_k, f_k, tip pose of step 6.
+8. divergence check: non-finite state, ``[limits]`` exceeded, or a MuJoCo instability warning
+   stops the run, marks it diverged and keeps every tick recorded so far.
+
+The recorder copies MuJoCo's raw buffers into preallocated arrays (a few µs a tick); named
+signals (``master.q``, ``slave.f`` ...) are cut from them after the run (:mod:`teleop_sim.result`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from .channel import Channel, build_channel
+from .controllers import registry
+from .controllers.base import ControllerPair, PairContext, SiteContext
+from .errors import ConfigError, ModelError, ScenarioError, TeleopSimError
+from .operator import Operator, Perception, profile_values
+from .result import Result, RunRecord
+from .scenario import Scenario
+from .sites import SiteBuild, World, build_world
+
+ProgressCallback = Callable[[int, int], None]
+
+_BAD_WARNINGS = (
+    int(mujoco.mjtWarning.mjWARN_BADQPOS),
+    int(mujoco.mjtWarning.mjWARN_BADQVEL),
+    int(mujoco.mjtWarning.mjWARN_BADQACC),
+)
+
+
+def nominal_delay(line_config: object) -> float:
+    """Nominal one-way delay of a line config (s): constant delay, or the profile's offset/mean."""
+    for attr in ("delay", "offset", "h", "base", "mean"):
+        value = getattr(line_config, attr, None)
+        if isinstance(value, (int, float)):
+            return float(value)
+    return 0.0
+
+
+def _hand_mass(scenario: Scenario, file: str) -> float:
+    """The hand is one rigid body: its mass must be one number (kg)."""
+    mass = scenario.operator.impedance.mass
+    if isinstance(mass, list):
+        if len(set(mass)) > 1:
+            raise ScenarioError(f"found {mass}; expected one mass for the hand body (kg) — "
+                                "per-axis damping and stiffness are fine, per-axis mass is not",
+                                file=file, key="operator.impedance.mass")
+        mass = mass[0] if mass else 0.0
+    return float(mass)
+
+
+@dataclass
+class Simulation:
+    """Everything one run needs, built from a scenario; ``run()`` executes it once."""
+
+    scenario: Scenario
+    world: World
+    channel: Channel
+    controllers: ControllerPair
+    operator: Operator
+    external_force: np.ndarray  # (n_ticks, 3) world force on the slave's tool, N
+    n_ticks: int
+    dt: float
+    substeps: int
+    events: list[dict] = field(default_factory=list)
+
+    @classmethod
+    def build(cls, scenario: Scenario) -> Simulation:
+        """Assemble world, controllers, channel and operator; user errors → ScenarioError."""
+        try:
+            return cls._build(scenario)
+        except (ModelError, ConfigError) as exc:
+            raise ScenarioError(str(exc), file=str(scenario.path or "<scenario>")) from None
+
+    @classmethod
+    def _build(cls, scenario: Scenario) -> Simulation:
+        meta = scenario.scenario
+        dt = meta.control_period
+        n_ticks = meta.n_ticks
+        file = str(scenario.path or "<scenario>")
+        m_build = SiteBuild(scenario.master.arm, scenario.master.params, scenario.master.lock,
+                            scenario.master.q0, scenario.master.qd0)
+        s_build = SiteBuild(scenario.slave.arm, scenario.slave.params, scenario.slave.lock,
+                            scenario.slave.q0, scenario.slave.qd0)
+        world = build_world(m_build, s_build, timestep=meta.physics_timestep,
+                            hand_mass=_hand_mass(scenario, file),
+                            environment=scenario.slave.environment)
+
+        def dyn(spec, info):
+            def factory():
+                from .dynamics import ArmDynamics
+
+                return ArmDynamics.from_spec(spec, info)
+
+            return factory
+
+        ctx = PairContext(
+            master=SiteContext("master", world.master, dt, n_ticks,
+                               dyn(world.master_spec, world.master_info)),
+            slave=SiteContext("slave", world.slave, dt, n_ticks,
+                              dyn(world.slave_spec, world.slave_info)),
+            T1=nominal_delay(scenario.channel.forward),
+            T2=nominal_delay(scenario.channel.backward),
+        )
+        try:
+            pair = registry.build(scenario.controller, ctx, file=file)
+        except (ValueError, TypeError) as exc:
+            if isinstance(exc, TeleopSimError):
+                raise
+            raise ScenarioError(str(exc), file=file, key="controller") from None
+        pair.master.reset()
+        pair.slave.reset()
+        channel = build_channel(
+            scenario.channel, dt=dt, n_ticks=n_ticks,
+            forward_width=pair.master.layout.width, backward_width=pair.slave.layout.width,
+            forward_initial=pair.master.outbox.copy(), backward_initial=pair.slave.outbox.copy(),
+            seed=meta.seed, base_dir=scenario.base_dir,
+        )
+        dim = world.master.n if scenario.operator.space == "joint" else 2
+        operator = Operator(scenario.operator, dim=dim, dt=dt, n_ticks=n_ticks,
+                            base_dir=scenario.base_dir)
+        t = np.arange(n_ticks) * dt
+        ext = np.zeros((n_ticks, 3))
+        if scenario.slave.external_force:
+            ext[:, :2] = profile_values(scenario.slave.external_force, t, 2, scenario.base_dir)
+        return cls(scenario, world, channel, pair, operator, ext, n_ticks, dt,
+                   meta.substeps)
+
+    # ----------------------------------------------------------------------------------------
+    def run(self, progress: ProgressCallback | None = None) -> Result:
+        """Run every tick (or until divergence) and return the :class:`Result`."""
+        sc = self.scenario
+        world = self.world
+        m, d = world.model, world.data
+        mv, sv = world.master, world.slave
+        n = self.n_ticks
+        dt = self.dt
+        rec = RunRecord.allocate(world, self.channel, n,
+                                 geometry_every=max(1, round(1.0 / (sc.output.rerun_geometry_rate
+                                                                    * dt))))
+        fwd, bwd = self.channel.forward, self.channel.backward
+        master, slave = self.controllers.master, self.controllers.slave
+        m_ctrl, s_ctrl = mv.ctrl, sv.ctrl
+        m_tau, s_tau = master.tau, slave.tau
+        m_out, s_out = master.outbox, slave.outbox
+        op = self.operator
+        joint_space = sc.operator.space == "joint"
+        perception = self._perception()
+        op.reset(perception.master_x.copy())
+        hand = mv.body
+        tool = sv.body
+        xfrc = d.xfrc_applied
+        ext = self.external_force
+        has_ext = bool(np.any(ext))
+        env = world.environment
+        push = self._hand_force_mapper()
+        substeps = self.substeps
+        lim_q = sc.limits.max_abs_q
+        lim_qd = sc.limits.max_abs_qd
+        qpos, qvel = d.qpos, d.qvel
+        warn0 = d.warning.number[list(_BAD_WARNINGS)].sum()
+        rec_qpos, rec_qvel = rec.qpos, rec.qvel
+        rec_rx_f, rec_rx_b = rec.rx_forward, rec.rx_backward
+        record_after = rec.record_after_step
+        needs_force = perception.needs_force
+        task_space_perception = not joint_space
+        vision = perception.slave_x is not None
+        step1, step2, step = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step
+        diverged = False
+        reason = ""
+        every = max(1, n // 100)
+        wall0 = time.perf_counter()
+        k = 0
+        for k in range(n):
+            t = k * dt
+            step1(m, d)
+            rx_f = fwd.receive(k)
+            rx_b = bwd.receive(k)
+            master.step(k, t, rx_b)
+            slave.step(k, t, rx_f)
+            m_ctrl[:] = m_tau
+            s_ctrl[:] = s_tau
+            fwd.send(k, m_out)
+            bwd.send(k, s_out)
+            perception.t = t
+            if task_space_perception:
+                perception.update_task(mv, sv)
+            elif vision:
+                perception.slave_x[:] = sv.q
+            if needs_force:
+                perception.update_force(mv, joint_space)
+            f_op = op.force(k, perception)
+            xfrc[hand, :3] = push(f_op)
+            if has_ext:
+                xfrc[tool, :3] = ext[k]
+            if env is not None:
+                env.apply(d)
+            rec_qpos[k] = qpos
+            rec_qvel[k] = qvel
+            rec_rx_f[k] = rx_f
+            rec_rx_b[k] = rx_b
+            step2(m, d)
+            record_after(k, d)
+            for _ in range(substeps - 1):
+                step(m, d)
+            vv = float(qvel @ qvel)
+            if not math.isfinite(vv) or vv > lim_qd * lim_qd:
+                diverged, reason = True, f"|q̇| exceeded {lim_qd} at t = {t:.4f} s"
+                break
+            qq = float(qpos @ qpos)
+            if not math.isfinite(qq) or qq > lim_q * lim_q:
+                diverged, reason = True, f"|q| exceeded {lim_q} at t = {t:.4f} s"
+                break
+            if k % 16 == 0 and d.warning.number[list(_BAD_WARNINGS)].sum() != warn0:
+                diverged, reason = True, f"MuJoCo instability warning at t = {t:.4f} s"
+                break
+            if progress is not None and k % every == 0:
+                progress(k, n)
+        wall = time.perf_counter() - wall0
+        n_done = k + 1 if n else 0
+        if diverged:
+            self.events.append({"t": k * dt, "event": "diverged", "detail": reason})
+        if progress is not None:
+            progress(n_done, n)
+        return Result.from_record(
+            scenario=sc, world=world, record=rec, n_done=n_done, dt=dt, diverged=diverged,
+            diverged_reason=reason, wall_time_s=wall, channel=self.channel,
+            controllers=self.controllers, operator=op, external_force=ext,
+            events=self.events,
+        )
+
+    # ----------------------------------------------------------------------------------------
+    def _perception(self) -> Perception:
+        sc = self.scenario
+        world = self.world
+        vision = bool(getattr(getattr(sc.operator, "task", None), "vision", False))
+        # only a task operator's guards read the felt force; profiles and the passive hand
+        # impedance do not, so the per-tick force mapping is skipped for them
+        return LoopPerception.create(world, sc.operator.space, vision,
+                                     needs_force=sc.operator.task is not None)
+
+    def _hand_force_mapper(self) -> Callable[[np.ndarray], np.ndarray]:
+        """Map the operator's force (its space) to the world force on the hand body (3,)."""
+        view = self.world.master
+        if self.scenario.operator.space == "task":
+            buf = np.zeros(3)
+
+            def task(f: np.ndarray) -> np.ndarray:
+                buf[0] = f[0]
+                buf[1] = f[1]
+                return buf
+
+            return task
+        slide = all(jt == int(mujoco.mjtJoint.mjJNT_SLIDE) for jt in view.joint_types)
+        if slide:
+            # a slide arm's tip Jacobian is constant: precompute F = J (JᵀJ)⁻¹ τ once
+            jac = view.tip_jacobian().copy()
+            mapping = jac @ np.linalg.inv(jac.T @ jac)
+            if view.n == 1:
+                col = mapping[:, 0].copy()
+                return lambda f: col * float(f[0])
+            return lambda f: mapping @ f
+        return view.task_to_body_force
+
+
+class LoopPerception(Perception):
+    """The loop's :class:`~teleop_sim.operator.Perception`, filled in place every tick."""
+
+    needs_force: bool = True
+
+    @classmethod
+    def create(cls, world: World, space: str, vision: bool, needs_force: bool) -> LoopPerception:
+        mv, sv = world.master, world.slave
+        if space == "joint":
+            master_x, master_xd = mv.q, mv.qd
+            master_f = np.zeros(mv.n)
+        else:
+            master_x, master_xd, master_f = np.zeros(2), np.zeros(2), np.zeros(2)
+        p = cls(t=0.0, master_x=master_x, master_xd=master_xd, master_f=master_f,
+                slave_x=np.zeros(2) if vision else None)
+        p.needs_force = needs_force
+        if space != "joint":
+            p.update_task(mv, sv)
+        return p
+
+    def update_task(self, mv, sv) -> None:
+        tip = mv.tip_position()
+        self.master_x[0] = tip[0]
+        self.master_x[1] = tip[1]
+        vel = mv.tip_velocity()
+        self.master_xd[0] = vel[0]
+        self.master_xd[1] = vel[1]
+        if self.slave_x is not None:
+            st = sv.tip_position()
+            self.slave_x[0] = st[0]
+            self.slave_x[1] = st[1]
+
+    def update_force(self, mv, joint_space: bool) -> None:
+        # what the operator feels: the force the master exerts on the hand (Perception's
+        # convention); Imaida's f_m is its negative
+        f = mv.force_world()
+        if joint_space:
+            self.master_f[:] = mv.generalized(f)
+        else:
+            self.master_f[0] = f[0]
+            self.master_f[1] = f[1]
+
+
+def run(scenario: Scenario, progress: ProgressCallback | None = None) -> Result:
+    """Build and run a scenario once: ``teleop_sim.run(load_scenario(path))``."""
+    return Simulation.build(scenario).run(progress=progress)

@@ -1,0 +1,437 @@
+"""Task operator: a modelled human who works through scripted phases (``[operator.task]``).
+
+Each phase commands a muscle force (N, or N·m in joint space; components in the operator's
+space)::
+
+    f = force + sat( K ∘ (target - x_ref) + B ∘ (velocity - ẋ_m), max_force )
+
+``force`` is a constant vector, ``K`` (``stiffness``) and ``B`` (``damping``) are the operator's
+own per-component gains, ``x_ref`` is the hand (``track = "master"``) or the slave as the operator
+sees it (``track = "slave"``, needs ``vision = true``), ``velocity`` a desired hand velocity
+(default 0, so B acts as extra damping) and ``sat`` scales the spring-damper part down to the
+Euclidean norm ``max_force``. With ``relative = true`` the target is an offset from x_ref at
+phase entry. This is how Imaida & Senda Sec. 5 describe the operator: "push the wall in +y,
+trace the wall toward -x, and insert the peg": press with a force on one axis while moving on
+the other.
+
+A phase ends when any of its ``until`` guards fires: ``signal`` (``t``: time since the start,
+``phase_t``: time in this phase, ``master.x``, ``master.xd``, ``master.f``: force felt at the
+master hand, ``slave.x``: only with ``vision = true``), ``component`` (index, or ``"norm"``),
+``op`` (``>``, ``>=``, ``<``, ``<=``), ``value`` (SI units of the signal) and an optional
+``dwell`` (s) for which the condition must hold without a break. The guard's ``next`` names
+the following phase (default: the next one in the list; guards may jump back, e.g. to cycle).
+At most one transition per tick; the new phase's law applies from that same tick. A phase with
+``done = true`` is final: ``Operator.done`` turns true and ``done_time`` is recorded (Imaida's
+"task completion time").
+
+What the operator perceives is all it uses (Imaida Sec. 5: cases 1-2 see the slave, cases 3-4
+sit behind a screen and work "with only force information"). ``slave_view`` maps the slave
+position the loop reports into the operator's own coordinates, x_seen = scale ∘ x_s + offset
+(Imaida's arms move mirror-symmetrically, so x_s and x_m point opposite ways in x).
+
+Example (Imaida case 3, no vision, task space, hypothetical gains; the y axis points into the
+wall and the hole is at smaller x)::
+
+    [operator.task]
+    vision = false
+    [[operator.task.phases]]
+    name = "reach_wall"
+    force = [0.0, 3.0]
+    damping = 10.0
+    until = [{ signal = "master.f", component = 1, op = "<", value = -2.0, dwell = 0.05 }]
+    [[operator.task.phases]]
+    name = "trace_wall"               # keep pressing +y, slide toward -x at 5 cm/s
+    force = [0.0, 3.0]
+    velocity = [-0.05, 0.0]
+    damping = [60.0, 0.0]
+    max_force = 6.0
+    until = [{ signal = "master.f", component = 1, op = ">", value = -0.5, dwell = 0.05 }]
+    [[operator.task.phases]]
+    name = "insert"                   # felt force dropped: the peg is over the gap
+    force = [0.0, 3.0]
+    damping = [60.0, 0.0]
+    until = [{ signal = "master.x", component = 1, op = ">", value = 0.08 }]
+    [[operator.task.phases]]
+    name = "done"
+    done = true
+    damping = 20.0
+
+With vision (cases 1-2) a phase can steer the seen slave to the hole instead:
+``track = "slave", target = [-0.3, 0.5], stiffness = [200.0, 0.0]``. Yokokohji & Yoshikawa
+Sec. VII task 1 (reach the lit LED; LEDs lit one by one periodically) is a cycle of phases with
+``track = "slave"`` targets and ``until = [{ signal = "phase_t", op = ">=", value = 3.0 }]``,
+the last one with ``next`` = the first.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from ..config import ConfigModel
+from ..errors import ConfigError
+
+Signal = Literal["t", "phase_t", "master.x", "master.xd", "master.f", "slave.x"]
+Comparison = Literal[">", ">=", "<", "<="]
+
+
+class GuardConfig(ConfigModel):
+    """A condition on a perceived signal that ends the phase."""
+
+    signal: Signal = Field(description="perceived signal (SI units of the operator's space)")
+    component: int | Literal["norm"] = Field(
+        default=0, description="vector component index, or 'norm' (ignored for t, phase_t)"
+    )
+    op: Comparison = Field(description="comparison signal <op> value")
+    value: float = Field(allow_inf_nan=False, description="threshold (units of the signal)")
+    dwell: float = Field(
+        default=0.0, ge=0.0, allow_inf_nan=False, description="must hold this long (s)"
+    )
+    next: str | None = Field(
+        default=None, description="phase to enter; default: the next phase in the list"
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> GuardConfig:
+        if isinstance(self.component, int) and self.component < 0:
+            raise ValueError(f"component = {self.component}; expected an index >= 0 or 'norm'")
+        return self
+
+
+Gain = float | list[float]
+
+
+def _nonneg_gain(value: Gain, name: str) -> Gain:
+    values = value if isinstance(value, list) else [value]
+    if not all(math.isfinite(v) and v >= 0.0 for v in values):
+        raise ValueError(f"{name} = {value}; expected finite values >= 0")
+    return value
+
+
+class PhaseConfig(ConfigModel):
+    """One scripted phase: a muscle-force law and the guards that end it."""
+
+    name: str = Field(min_length=1, description="phase name (event logs, guard targets)")
+    force: list[float] | None = Field(
+        default=None, description="constant muscle force (N, or N·m), one per component"
+    )
+    target: list[float] | None = Field(
+        default=None, description="spring target of x_ref (m, or rad), one per component"
+    )
+    relative: bool = Field(
+        default=False, description="target is an offset from x_ref at phase entry"
+    )
+    track: Literal["master", "slave"] = Field(
+        default="master", description="x_ref: the hand, or the seen slave (needs vision)"
+    )
+    stiffness: Gain = Field(default=0.0, description="operator's K (N/m, or N·m/rad)")
+    velocity: list[float] | None = Field(
+        default=None, description="desired hand velocity (m/s, or rad/s); default 0"
+    )
+    damping: Gain = Field(default=0.0, description="operator's B (N·s/m, or N·m·s/rad)")
+    max_force: float = Field(
+        default=math.inf, gt=0.0, description="saturation of the K/B part, norm (N, or N·m)"
+    )
+    until: list[GuardConfig] = Field(default_factory=list, description="any one ends the phase")
+    done: bool = Field(default=False, description="final phase: the task is complete")
+
+    @model_validator(mode="after")
+    def _check(self) -> PhaseConfig:
+        _nonneg_gain(self.stiffness, "stiffness")
+        _nonneg_gain(self.damping, "damping")
+        for name in ("force", "target", "velocity"):
+            vec = getattr(self, name)
+            if vec is not None and not all(math.isfinite(v) for v in vec):
+                raise ValueError(f"{name} = {vec}; expected finite values")
+        if math.isnan(self.max_force):
+            raise ValueError("max_force is NaN; expected a force > 0 (inf: no saturation)")
+        if self.done and self.until:
+            raise ValueError(f"phase '{self.name}' is done = true, so it takes no until guards")
+        stiff = self.stiffness if isinstance(self.stiffness, list) else [self.stiffness]
+        if self.target is None and any(s > 0 for s in stiff):
+            raise ValueError(f"phase '{self.name}': stiffness > 0 needs a target")
+        return self
+
+
+class SlaveViewConfig(ConfigModel):
+    """x_seen = scale ∘ x_slave + offset: the slave in the operator's coordinates."""
+
+    scale: list[float] | None = Field(default=None, description="per component (-); default 1")
+    offset: list[float] | None = Field(
+        default=None, description="per component (m, or rad); default 0"
+    )
+
+
+class TaskConfig(ConfigModel):
+    """``[operator.task]``: scripted phases (see :mod:`teleop_sim.operator.task`)."""
+
+    vision: bool = Field(default=False, description="the operator sees the slave side")
+    slave_view: SlaveViewConfig = Field(
+        default_factory=SlaveViewConfig, description="how the seen slave maps to hand coords"
+    )
+    phases: list[PhaseConfig] = Field(min_length=1, description="phases, entered in order")
+
+    @model_validator(mode="after")
+    def _check(self) -> TaskConfig:
+        names = [p.name for p in self.phases]
+        dupes = sorted({n for n in names if names.count(n) > 1})
+        if dupes:
+            raise ValueError(f"phase names must be unique; repeated: {dupes}")
+        index = {n: i for i, n in enumerate(names)}
+        edges: list[list[int]] = []
+        for i, phase in enumerate(self.phases):
+            if not self.vision and phase.track == "slave":
+                raise ValueError(
+                    f"phase '{phase.name}' tracks the slave but vision = false; the operator "
+                    "cannot see the slave (set vision = true or track = 'master')"
+                )
+            out: list[int] = []
+            for guard in phase.until:
+                if guard.signal == "slave.x" and not self.vision:
+                    raise ValueError(
+                        f"phase '{phase.name}': a guard on slave.x needs vision = true; without "
+                        "vision the operator perceives only t, phase_t and master.x/xd/f"
+                    )
+                if guard.next is None:
+                    if i + 1 >= len(self.phases):
+                        raise ValueError(
+                            f"phase '{phase.name}' is the last one; its guards need `next`"
+                        )
+                    out.append(i + 1)
+                elif guard.next not in index:
+                    raise ValueError(
+                        f"phase '{phase.name}': guard next = '{guard.next}' names no phase; "
+                        f"phases are {names}"
+                    )
+                else:
+                    out.append(index[guard.next])
+            edges.append(out)
+        seen = {0}
+        stack = [0]
+        while stack:
+            for j in edges[stack.pop()]:
+                if j not in seen:
+                    seen.add(j)
+                    stack.append(j)
+        unreachable = [names[i] for i in range(len(names)) if i not in seen]
+        if unreachable:
+            raise ValueError(
+                f"phases {unreachable} can never be entered (no guard leads to them); add "
+                "`until` guards to the phases before them"
+            )
+        return self
+
+
+_SOURCES = {"t": 0, "phase_t": 1, "master.x": 2, "master.xd": 3, "master.f": 4, "slave.x": 5}
+_TICK_TOL = 1e-9
+
+
+@dataclass
+class _Guard:
+    source: int
+    component: int  # -1: norm
+    op: str
+    value: float
+    dwell_ticks: int
+    target: int
+    count: int = 0
+
+
+@dataclass
+class _Phase:
+    name: str
+    force: np.ndarray | None
+    target: np.ndarray | None
+    relative: bool
+    track_slave: bool
+    stiffness: np.ndarray
+    velocity: np.ndarray
+    damping: np.ndarray
+    max_force: float
+    guards: list[_Guard]
+    done: bool
+    has_law: bool
+
+
+def _vector(value: list[float] | None, dim: int, default: float, what: str) -> np.ndarray:
+    if value is None:
+        return np.full(dim, default)
+    if len(value) != dim:
+        raise ConfigError(f"{what} has {len(value)} components; expected {dim}")
+    return np.asarray(value, dtype=float)
+
+
+def _gain(value: Gain, dim: int, what: str) -> np.ndarray:
+    if isinstance(value, list):
+        return _vector(value, dim, 0.0, what)
+    return np.full(dim, float(value))
+
+
+class TaskRunner:
+    """Runtime state of a :class:`TaskConfig` for a ``dim``-component operator.
+
+    :meth:`step` is called once per tick with the perception; it advances the phase and
+    writes the task's muscle force (shape (dim,)) into its ``out`` argument.
+    """
+
+    def __init__(self, config: TaskConfig, *, dim: int, dt: float) -> None:
+        self.config = config
+        self.dim = dim
+        self.dt = dt
+        view = config.slave_view
+        self._view_scale = _vector(view.scale, dim, 1.0, "operator.task.slave_view.scale")
+        self._view_offset = _vector(view.offset, dim, 0.0, "operator.task.slave_view.offset")
+        index = {p.name: i for i, p in enumerate(config.phases)}
+        self._phases: list[_Phase] = []
+        for i, p in enumerate(config.phases):
+            where = f"operator.task phase '{p.name}'"
+            guards = []
+            for g in p.until:
+                comp = -1 if g.component == "norm" else int(g.component)
+                if g.signal not in ("t", "phase_t") and comp >= dim:
+                    raise ConfigError(
+                        f"{where}: guard on {g.signal} component {comp}; expected < {dim}"
+                    )
+                target = i + 1 if g.next is None else index[g.next]
+                dwell = max(0, math.ceil(g.dwell / dt - _TICK_TOL))
+                guards.append(_Guard(_SOURCES[g.signal], comp, g.op, g.value, dwell, target))
+            force = None if p.force is None else _vector(p.force, dim, 0.0, f"{where} force")
+            goal = None if p.target is None else _vector(p.target, dim, 0.0, f"{where} target")
+            stiffness = _gain(p.stiffness, dim, f"{where} stiffness")
+            damping = _gain(p.damping, dim, f"{where} damping")
+            self._phases.append(
+                _Phase(
+                    name=p.name,
+                    force=force,
+                    target=goal,
+                    relative=p.relative,
+                    track_slave=p.track == "slave",
+                    stiffness=stiffness,
+                    velocity=_vector(p.velocity, dim, 0.0, f"{where} velocity"),
+                    damping=damping,
+                    max_force=p.max_force,
+                    guards=guards,
+                    done=p.done,
+                    has_law=bool(np.any(stiffness > 0) or np.any(damping > 0)),
+                )
+            )
+        self._seen = np.zeros(dim)
+        self._law = np.zeros(dim)
+        self._tmp = np.zeros(dim)
+        self._anchor = np.zeros(dim)
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the first phase at tick 0."""
+        self.index = 0
+        self.entry_tick = 0
+        self.done = False
+        self.done_time = math.nan
+        self.events: list[tuple[float, str]] = [(0.0, self._phases[0].name)]
+        self._need_anchor = True
+        for phase in self._phases:
+            for g in phase.guards:
+                g.count = 0
+        self._enter_checks(0)
+
+    @property
+    def phase(self) -> str:
+        """Name of the current phase."""
+        return self._phases[self.index].name
+
+    def _enter_checks(self, k: int) -> None:
+        phase = self._phases[self.index]
+        if phase.done and not self.done:
+            self.done = True
+            self.done_time = k * self.dt
+
+    def _slave_seen(self, perception) -> np.ndarray:
+        if perception.slave_x is None:
+            raise RuntimeError(
+                "task operator has vision but the loop passed perception.slave_x = None"
+            )
+        np.multiply(self._view_scale, perception.slave_x, out=self._seen)
+        self._seen += self._view_offset
+        return self._seen
+
+    def _signal(self, g: _Guard, k: int, perception) -> float:
+        src = g.source
+        if src == 0:
+            return k * self.dt
+        if src == 1:
+            return (k - self.entry_tick) * self.dt
+        if src == 2:
+            vec = perception.master_x
+        elif src == 3:
+            vec = perception.master_xd
+        elif src == 4:
+            vec = perception.master_f
+        else:
+            vec = self._slave_seen(perception)
+        if g.component < 0:
+            return float(np.sqrt(np.dot(vec, vec)))
+        return float(vec[g.component])
+
+    def _holds(self, g: _Guard, k: int, perception) -> bool:
+        x = self._signal(g, k, perception)
+        # Time thresholds are compared in ticks with a tolerance, so `t >= 5` fires exactly at
+        # tick 5000 of a 1 ms loop despite k·dt rounding.
+        tol = _TICK_TOL * self.dt if g.source <= 1 else 0.0
+        op = g.op
+        if op == ">":
+            return x > g.value + tol
+        if op == ">=":
+            return x >= g.value - tol
+        if op == "<":
+            return x < g.value - tol
+        return x <= g.value + tol
+
+    def _advance(self, k: int, perception) -> None:
+        for g in self._phases[self.index].guards:
+            g.count = g.count + 1 if self._holds(g, k, perception) else 0
+            if g.count > g.dwell_ticks:
+                self.index = g.target
+                self.entry_tick = k
+                self._need_anchor = True
+                for g2 in self._phases[self.index].guards:
+                    g2.count = 0
+                self.events.append((k * self.dt, self._phases[self.index].name))
+                self._enter_checks(k)
+                return
+
+    def step(self, k: int, perception, out: np.ndarray) -> None:
+        """Advance the phase at tick k and write the task muscle force into ``out`` (dim,)."""
+        self._advance(k, perception)
+        phase = self._phases[self.index]
+        if phase.force is not None:
+            out[:] = phase.force
+        else:
+            out.fill(0.0)
+        if not phase.has_law:
+            return
+        law, tmp = self._law, self._tmp
+        if phase.target is not None:
+            ref = self._slave_seen(perception) if phase.track_slave else perception.master_x
+            if self._need_anchor:
+                self._anchor[:] = ref
+                self._need_anchor = False
+            if phase.relative:
+                np.add(self._anchor, phase.target, out=law)
+            else:
+                law[:] = phase.target
+            law -= ref
+            law *= phase.stiffness
+        else:
+            law.fill(0.0)
+        np.subtract(phase.velocity, perception.master_xd, out=tmp)
+        tmp *= phase.damping
+        law += tmp
+        if math.isfinite(phase.max_force):
+            norm = float(np.sqrt(np.dot(law, law)))
+            if norm > phase.max_force:
+                law *= phase.max_force / norm
+        out += law

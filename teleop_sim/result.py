@@ -1,0 +1,237 @@
+"""Run records and results.
+
+:class:`RunRecord` holds MuJoCo's raw per-tick buffers (preallocated; the loop copies into them).
+:class:`Result` cuts them into **named signals** after the run — the same names serve as npz keys,
+Rerun entity paths and metric inputs:
+
+==========================  =========  =====================================================
+name                        shape      meaning
+==========================  =========  =====================================================
+``t``                       (N,)       t_k = k·Δt, s
+``master.q`` ``slave.q``    (N, n)     joint positions (rad or m) at tick k
+``*.qd`` ``*.qdd``          (N, n)     joint velocities; accelerations of step k
+``*.tau``                   (N, n)     actuator torques/forces τ_k (N·m or N)
+``*.x`` ``*.xd``            (N, 2)     tip position / velocity in the arm's base frame (m, m/s)
+``master.f``                (N, 2)     force the operator applies to the master tip (world xy)
+``slave.f``                 (N, 2)     force the slave tip exerts on the environment (world xy)
+``*.f_joint``               (N, n)     the same mapped to joint space, Jᵀf
+``slave.received.<sig>``    (N, ·)     master signal as received by the slave (and vice versa)
+``channel.fwd_delay``       (N,)       delay of the packet sent at tick k (s; NaN if lost)
+``channel.bwd_delay``       (N,)       same, backward line
+``channel.fwd_lost`` ...    (N,)       1.0 where the packet sent at tick k was lost
+``channel.fwd_age`` ...     (N,)       age of the packet held by the receiver at tick k, s
+``operator.muscle``         (N, dim)   operator muscle force (joint or task space)
+``operator.hand_force``     (N, 3)     total force applied to the hand body (world)
+``slave.external_force``    (N, 2)     programmed environment force on the tool (world xy)
+``<side>.ctrl.<name>``      (N, ·)     controller traces (variable damping, PO energy ...)
+``env.q``                   (N, ne)    environment joints (elastic wall, sponge), if any
+==========================  =========  =====================================================
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+
+@dataclass
+class RunRecord:
+    """Preallocated raw buffers, one row per control tick (geometry every ``geometry_every``)."""
+
+    qpos: np.ndarray
+    qvel: np.ndarray
+    qacc: np.ndarray
+    ctrl: np.ndarray
+    sensordata: np.ndarray
+    tip_xpos: np.ndarray  # (N, 2, 3) master, slave tip sites
+    sensor_xmat: np.ndarray  # (N, 2, 9) master hand, slave tool sensor sites
+    hand_xfrc: np.ndarray  # (N, 3)
+    rx_forward: np.ndarray
+    rx_backward: np.ndarray
+    geometry_every: int
+    geom_xpos: np.ndarray  # (G, nbody, 3)
+    geom_xquat: np.ndarray  # (G, nbody, 4) wxyz
+    tip_sites: list[int] = field(default_factory=list)
+    sensor_sites: list[int] = field(default_factory=list)
+    hand_body: int = 0
+
+    @classmethod
+    def allocate(cls, world, channel, n: int, geometry_every: int) -> RunRecord:
+        m = world.model
+        g = n // geometry_every + 1
+        rec = cls(
+            qpos=np.zeros((n, m.nq)), qvel=np.zeros((n, m.nv)), qacc=np.zeros((n, m.nv)),
+            ctrl=np.zeros((n, m.nu)), sensordata=np.zeros((n, m.nsensordata)),
+            tip_xpos=np.zeros((n, 2, 3)), sensor_xmat=np.zeros((n, 2, 9)),
+            hand_xfrc=np.zeros((n, 3)),
+            rx_forward=np.zeros((n, channel.forward.width)),
+            rx_backward=np.zeros((n, channel.backward.width)),
+            geometry_every=geometry_every,
+            geom_xpos=np.zeros((g, m.nbody, 3)), geom_xquat=np.zeros((g, m.nbody, 4)),
+            tip_sites=[world.master.tip_site, world.slave.tip_site],
+            sensor_sites=[world.master.sensor_site, world.slave.sensor_site],
+            hand_body=world.master.body,
+        )
+        return rec
+
+    def record_after_step(self, k: int, d: mujoco.MjData) -> None:
+        """Copy the buffers of step k (called right after ``mj_step2``)."""
+        self.qacc[k] = d.qacc
+        self.ctrl[k] = d.ctrl
+        self.sensordata[k] = d.sensordata
+        self.tip_xpos[k] = d.site_xpos[self.tip_sites]
+        self.sensor_xmat[k] = d.site_xmat[self.sensor_sites]
+        self.hand_xfrc[k] = d.xfrc_applied[self.hand_body, :3]
+        if k % self.geometry_every == 0:
+            j = k // self.geometry_every
+            self.geom_xpos[j] = d.xpos
+            self.geom_xquat[j] = d.xquat
+
+
+def _generalized(world, view, qpos: np.ndarray, f_world: np.ndarray) -> np.ndarray:
+    """Jᵀ f per tick (N, n). Constant J for slide arms; else recompute kinematics per sample."""
+    m = world.model
+    n = qpos.shape[0]
+    out = np.zeros((n, view.n))
+    jac = np.zeros((3, m.nv))
+    scratch = mujoco.MjData(m)
+    slide = all(jt == int(mujoco.mjtJoint.mjJNT_SLIDE) for jt in view.joint_types)
+    if slide:
+        mujoco.mj_kinematics(m, scratch)
+        mujoco.mj_comPos(m, scratch)
+        mujoco.mj_jacSite(m, scratch, jac, None, view.tip_site)
+        return f_world @ jac[:, view.dof_slice]
+    for k in range(n):
+        scratch.qpos[:] = qpos[k]
+        mujoco.mj_kinematics(m, scratch)
+        mujoco.mj_comPos(m, scratch)
+        mujoco.mj_jacSite(m, scratch, jac, None, view.tip_site)
+        out[k] = f_world[k] @ jac[:, view.dof_slice]
+    return out
+
+
+@dataclass
+class Result:
+    """The outcome of one run: named arrays, metrics, expectations and run info."""
+
+    scenario: Any
+    arrays: dict[str, np.ndarray]
+    completed: bool
+    diverged: bool
+    diverged_reason: str
+    sim_time_s: float
+    wall_time_s: float
+    events: list[dict]
+    metrics: dict[str, float] = field(default_factory=dict)
+    expectations: list[dict] = field(default_factory=list)
+    geometry: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+    world: Any = field(default=None, repr=False)
+
+    @property
+    def name(self) -> str:
+        return self.scenario.name
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.arrays[key]
+
+    @property
+    def passed(self) -> bool:
+        """All non-deviation expectations passed."""
+        return all(e["passed"] or e.get("known_deviation") for e in self.expectations)
+
+    @classmethod
+    def from_record(cls, *, scenario, world, record: RunRecord, n_done: int, dt: float,
+                    diverged: bool, diverged_reason: str, wall_time_s: float, channel,
+                    controllers, operator, external_force: np.ndarray,
+                    events: list[dict]) -> Result:
+        n = n_done
+        a: dict[str, np.ndarray] = {"t": np.arange(n) * dt}
+        sign = {"master": -1.0, "slave": 1.0}
+        for i, (side, view) in enumerate((("master", world.master), ("slave", world.slave))):
+            a[f"{side}.q"] = record.qpos[:n, view.qpos_slice].copy()
+            a[f"{side}.qd"] = record.qvel[:n, view.dof_slice].copy()
+            a[f"{side}.qdd"] = record.qacc[:n, view.dof_slice].copy()
+            a[f"{side}.tau"] = record.ctrl[:n, view.ctrl_slice].copy()
+            a[f"{side}.x"] = record.tip_xpos[:n, i, :2] - view.base[:2]
+            a[f"{side}.xd"] = record.sensordata[:n, view.vel_adr:view.vel_adr + 2].copy()
+            rot = record.sensor_xmat[:n, i].reshape(n, 3, 3)
+            local = record.sensordata[:n, view.force_adr:view.force_adr + 3]
+            f_world = sign[side] * np.einsum("nij,nj->ni", rot, local)
+            a[f"{side}.f"] = f_world[:, :2].copy()
+            a[f"{side}.f_joint"] = _generalized(world, view, record.qpos[:n], f_world)
+        for line, rx, layout, receiver in (
+            ("fwd", record.rx_forward, controllers.master.layout, "slave"),
+            ("bwd", record.rx_backward, controllers.slave.layout, "master"),
+        ):
+            for sig in layout.names():
+                a[f"{receiver}.received.{sig}"] = rx[:n, layout[sig]].copy()
+            ln = channel.forward if line == "fwd" else channel.backward
+            a[f"channel.{line}_delay"] = np.asarray(ln.delay[:n], dtype=float).copy()
+            a[f"channel.{line}_lost"] = np.asarray(ln.lost[:n], dtype=float).copy()
+            a[f"channel.{line}_age"] = np.asarray(ln.age[:n], dtype=float).copy()
+        a["operator.muscle"] = np.asarray(operator.muscle[:n], dtype=float).copy()
+        a["operator.hand_force"] = record.hand_xfrc[:n].copy()
+        a["slave.external_force"] = external_force[:n, :2].copy()
+        arm_q = world.master.n + world.slave.n
+        if world.model.nq > arm_q:
+            a["env.q"] = record.qpos[:n, arm_q:].copy()
+        for side, ctl in (("master", controllers.master), ("slave", controllers.slave)):
+            for name, arr in ctl.traces.items():
+                a[f"{side}.ctrl.{name}"] = np.asarray(arr[:n]).copy()
+        g = (n - 1) // record.geometry_every + 1 if n else 0
+        geometry = {
+            "t": np.arange(g) * record.geometry_every * dt,
+            "xpos": record.geom_xpos[:g].copy(),
+            "xquat": record.geom_xquat[:g].copy(),
+        }
+        completed = not diverged and n == scenario.scenario.n_ticks
+        res = cls(scenario=scenario, arrays=a, completed=completed, diverged=diverged,
+                  diverged_reason=diverged_reason, sim_time_s=n * dt, wall_time_s=wall_time_s,
+                  events=list(events), geometry=geometry, world=world)
+        from .expect import evaluate_expectations
+        from .metrics import compute_metrics
+
+        res.metrics = compute_metrics(res, controllers=controllers, operator=operator)
+        res.expectations = evaluate_expectations(scenario.expect, res)
+        return res
+
+    # ----------------------------------------------------------------------------------------
+    def summary(self) -> dict[str, Any]:
+        """The content of ``metrics.json``."""
+        return {
+            "scenario": self.name,
+            "completed": self.completed,
+            "diverged": self.diverged,
+            "diverged_reason": self.diverged_reason,
+            "sim_time_s": self.sim_time_s,
+            "wall_time_s": self.wall_time_s,
+            "metrics": {k: _json_number(v) for k, v in self.metrics.items()},
+            "expectations": self.expectations,
+            "events": self.events,
+        }
+
+    def save(self, directory: str | Path) -> Path:
+        """Write ``metrics.json``, ``trajectory.npz`` and ``scenario.toml`` into ``directory``."""
+        from .scenario import dump_toml
+
+        out = Path(directory)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "metrics.json").write_text(json.dumps(self.summary(), indent=2) + "\n")
+        np.savez_compressed(out / "trajectory.npz", **self.arrays)
+        (out / "scenario.toml").write_text(dump_toml(self.scenario.raw))
+        return out
+
+
+def _json_number(v: Any) -> Any:
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, float, np.floating, np.integer)):
+        f = float(v)
+        return f if math.isfinite(f) else None
+    return v

@@ -1,0 +1,456 @@
+"""Scenario files: TOML schema, loading, ``--set`` overrides and clear error messages.
+
+A scenario is a TOML file (stdlib ``tomllib``) validated with pydantic v2 into a frozen
+:class:`Scenario`. Every error names the file, the dotted key, what was found and what was
+expected; unknown keys are rejected with a did-you-mean. Units are SI throughout (s, m, kg, N,
+rad, N·m); rotary joints take N·m/rad and N·m·s/rad where a linear rig takes N/m and N·s/m.
+
+Tables (see README "Scenario format" for every key):
+
+- ``[scenario]`` name, description, source, duration (s), control_period (s),
+  physics_timestep (s; control_period must be an integer multiple), seed.
+- ``[master]``, ``[slave]`` arm, params, lock, q0, qd0; the slave also environment and
+  external_force (programmed force profiles on the slave's tool, N).
+- ``[operator]`` see :mod:`teleop_sim.operator`.
+- ``[channel]`` see :mod:`teleop_sim.channel`.
+- ``[controller]`` ``kind`` plus the family's parameters (:mod:`teleop_sim.controllers`).
+- ``[limits]`` divergence bounds; ``[expect]`` claims (:mod:`teleop_sim.expect`); ``[output]``.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+import tomllib
+import types
+import typing
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union, get_args, get_origin
+
+from pydantic import BaseModel, Field, ValidationError, field_validator, model_validator
+
+from .channel import ChannelConfig
+from .config import ConfigModel
+from .environments import EnvironmentConfig
+from .errors import ScenarioError, TeleopSimError
+from .operator import ForceProfileConfig, OperatorConfig
+
+NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
+
+
+class ScenarioMeta(ConfigModel):
+    """``[scenario]``: identity and clock."""
+
+    name: str = Field(pattern=NAME_PATTERN, description="run name; output folder OUT/<name>/")
+    description: str = ""
+    source: str = Field("", description="paper, section, table or figure this case comes from")
+    duration: float = Field(gt=0, description="simulated time, s")
+    control_period: float = Field(0.001, gt=0, description="controller and channel period, s")
+    physics_timestep: float = Field(0.001, gt=0, description="MuJoCo timestep, s")
+    seed: int = Field(0, ge=0, description="seed of every random element (delays, loss)")
+
+    @model_validator(mode="after")
+    def _periods(self) -> ScenarioMeta:
+        ratio = self.control_period / self.physics_timestep
+        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+            raise ValueError(
+                f"control_period = {self.control_period} s is not an integer multiple of "
+                f"physics_timestep = {self.physics_timestep} s"
+            )
+        return self
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control tick."""
+        return round(self.control_period / self.physics_timestep)
+
+    @property
+    def n_ticks(self) -> int:
+        """Number of control ticks: t_k = k * control_period, k = 0 .. n_ticks - 1."""
+        return max(1, math.ceil(self.duration / self.control_period - 1e-9))
+
+
+class SideConfig(ConfigModel):
+    """``[master]`` / ``[slave]``: the arm of one site."""
+
+    arm: str = Field(description="arm name (teleop-sim list)")
+    params: dict[str, float] = Field(default_factory=dict,
+                                     description="arm parameter overrides, e.g. mass (kg)")
+    lock: list[str] = Field(default_factory=list, description="joints frozen at angle 0")
+    q0: list[float] | None = Field(None, description="initial joint positions (rad or m)")
+    qd0: list[float] | None = Field(None, description="initial joint velocities")
+    torque_limit: float | None = Field(None, gt=0, description="actuator saturation, N or N·m")
+
+
+class SlaveConfig(SideConfig):
+    """``[slave]``: the slave arm plus its environment."""
+
+    environment: EnvironmentConfig | None = None
+    external_force: list[ForceProfileConfig] = Field(
+        default_factory=list,
+        description="programmed environment force on the slave's tool (N), e.g. Delgado's "
+        "f_e step; in task space (x, y of the slave base frame) or along the joint for 1-DOF",
+    )
+
+
+class LimitsConfig(ConfigModel):
+    """``[limits]``: when a run counts as diverged (it then stops, results are kept)."""
+
+    max_abs_q: float = Field(1e3, gt=0, description="|q| bound, m or rad")
+    max_abs_qd: float = Field(1e4, gt=0, description="|q'| bound, m/s or rad/s")
+
+
+class OutputConfig(ConfigModel):
+    """``[output]``: what a run writes besides metrics.json and trajectory.npz."""
+
+    rerun_geometry_rate: float = Field(60.0, gt=0, description="3D scene log rate, Hz")
+
+
+class Scenario(ConfigModel):
+    """A whole validated scenario. ``path`` is the file it came from (None if built in code)."""
+
+    scenario: ScenarioMeta
+    master: SideConfig
+    slave: SlaveConfig
+    operator: OperatorConfig = Field(default_factory=lambda: OperatorConfig())
+    channel: ChannelConfig
+    controller: dict[str, Any]
+    limits: LimitsConfig = Field(default_factory=LimitsConfig)
+    output: OutputConfig = Field(default_factory=OutputConfig)
+    expect: dict[str, Any] = Field(default_factory=dict)
+
+    path: Path | None = Field(None, exclude=True)
+    raw: dict[str, Any] = Field(default_factory=dict, exclude=True, repr=False)
+
+    @field_validator("controller")
+    @classmethod
+    def _controller_kind(cls, value: dict[str, Any]) -> dict[str, Any]:
+        from .controllers import registry
+
+        kind = value.get("kind")
+        if kind is None:
+            raise ValueError("missing 'kind'")
+        registry.family(kind)  # raises with the list of known kinds
+        return value
+
+    @property
+    def name(self) -> str:
+        return self.scenario.name
+
+    @property
+    def base_dir(self) -> Path:
+        """Folder that relative file paths in the scenario are resolved against."""
+        return self.path.parent if self.path is not None else Path.cwd()
+
+    def controller_params(self) -> BaseModel:
+        """The controller's validated parameter model (family schema)."""
+        from .controllers import registry
+
+        return registry.validate(self.controller, file=str(self.path or "<scenario>"))
+
+
+# --------------------------------------------------------------------------------------------
+# --set overrides
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """Split ``dotted.key=value``; the value is parsed as a TOML value, else taken as a string."""
+    if "=" not in text:
+        raise ScenarioError(f"override '{text}': expected KEY=VALUE, e.g. controller.K=10")
+    key, _, value_text = text.partition("=")
+    key = key.strip()
+    if not key or any(not part for part in key.split(".")):
+        raise ScenarioError(f"override '{text}': the key '{key}' is not a dotted key")
+    try:
+        value = tomllib.loads(f"v = {value_text.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = value_text.strip()
+    return key.split("."), value
+
+
+def apply_overrides(raw: dict[str, Any], overrides: Sequence[str], *, file: str) -> dict[str, Any]:
+    """Return a copy of the raw TOML dict with each ``dotted.key=value`` applied.
+
+    Integer path parts index lists (``operator.force.0.value``). Missing intermediate tables are
+    created (validation then rejects keys that do not exist in the schema).
+    """
+    data = copy.deepcopy(raw)
+    for text in overrides:
+        parts, value = parse_override(text)
+        node: Any = data
+        for i, part in enumerate(parts):
+            last = i == len(parts) - 1
+            dotted = ".".join(parts[: i + 1])
+            if isinstance(node, list):
+                if not part.isdigit() or int(part) >= len(node):
+                    raise ScenarioError(
+                        f"override '{text}': found index '{part}', expected an index below "
+                        f"{len(node)}", file=file, key=dotted)
+                idx = int(part)
+                if last:
+                    node[idx] = value
+                else:
+                    node = node[idx]
+            elif isinstance(node, dict):
+                if last:
+                    node[part] = value
+                else:
+                    node = node.setdefault(part, {})
+            else:
+                raise ScenarioError(
+                    f"override '{text}': '{'.'.join(parts[:i])}' is a value, not a table",
+                    file=file, key=dotted)
+    return data
+
+
+# --------------------------------------------------------------------------------------------
+# error formatting
+
+
+def _unwrap(annotation: Any) -> list[Any]:
+    """Flatten Optional/Union/Annotated into candidate types."""
+    origin = get_origin(annotation)
+    if origin is Annotated:
+        return _unwrap(get_args(annotation)[0])
+    if origin in (Union, types.UnionType):
+        out: list[Any] = []
+        for arg in get_args(annotation):
+            out.extend(_unwrap(arg))
+        return out
+    return [annotation]
+
+
+def _model_at(model: Any, loc: Sequence[Any]) -> type[BaseModel] | None:
+    """The pydantic model class reached by following ``loc`` from ``model`` (for did-you-mean)."""
+    current: list[Any] = [model]
+    for part in loc:
+        nxt: list[Any] = []
+        for cand in current:
+            if isinstance(cand, type) and issubclass(cand, BaseModel):
+                if isinstance(part, str) and part in cand.model_fields:
+                    nxt.extend(_unwrap(cand.model_fields[part].annotation))
+                elif isinstance(part, str):
+                    # discriminated-union tag in the loc: keep the member whose kind matches
+                    kind = cand.model_fields.get("kind")
+                    if kind is not None and part in get_args(kind.annotation):
+                        nxt.append(cand)
+            else:
+                origin = get_origin(cand)
+                if origin in (list, tuple, Sequence) and isinstance(part, int):
+                    nxt.extend(_unwrap(get_args(cand)[0]))
+                elif origin in (dict, Mapping) and isinstance(part, str):
+                    nxt.extend(_unwrap(get_args(cand)[1]))
+        # a union tag also appears as its own loc entry for members: keep matching members
+        current = [c for c in nxt if c is not type(None)] or current
+        if not nxt:
+            return None
+    for cand in current:
+        if isinstance(cand, type) and issubclass(cand, BaseModel):
+            return cand
+    return None
+
+
+def _clean_loc(loc: Sequence[Any], data: Any) -> list[str]:
+    """Drop union-tag entries pydantic inserts into ``loc``, following the raw data."""
+    out: list[str] = []
+    node = data
+    for i, part in enumerate(loc):
+        if i == len(loc) - 1 and isinstance(node, dict) and part not in node:
+            out.append(str(part))  # a missing or unknown key is the last entry
+        elif isinstance(node, dict):
+            if part in node:
+                out.append(str(part))
+                node = node[part]
+            # else: a tag such as 'constant' or 'function-after' -- skip it
+        elif isinstance(node, list) and isinstance(part, int) and part < len(node):
+            out.append(str(part))
+            node = node[part]
+        elif isinstance(part, (str, int)) and not isinstance(node, (dict, list)):
+            continue
+        else:
+            out.append(str(part))
+    return out
+
+
+def _describe(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) < 80 else text[:77] + "..."
+
+
+def format_validation_error(exc: ValidationError, data: dict[str, Any], file: str,
+                            model: type[BaseModel] = Scenario) -> str:
+    """One line per problem: ``file: key 'a.b': found X; expected Y``."""
+    lines = []
+    for err in exc.errors():
+        loc = err.get("loc", ())
+        key = ".".join(_clean_loc(loc, data)) or "<top level>"
+        etype = err.get("type", "")
+        msg = err.get("msg", "")
+        if etype == "extra_forbidden":
+            parent = _model_at(model, loc[:-1])
+            allowed = sorted(parent.model_fields) if parent else []
+            allowed = [a for a in allowed if a not in ("path", "raw")]
+            bad = str(loc[-1])
+            close = difflib.get_close_matches(bad, allowed, n=1)
+            hint = f"; did you mean '{close[0]}'?" if close else ""
+            lines.append(f"{file}: unknown key '{key}'{hint} (expected one of: "
+                         f"{', '.join(allowed)})")
+        elif etype == "missing":
+            lines.append(f"{file}: key '{key}' is missing (required)")
+        elif etype == "union_tag_invalid":
+            ctx = err.get("ctx", {})
+            lines.append(f"{file}: key '{key}.kind': found {ctx.get('tag')!r}; expected one of "
+                         f"{ctx.get('expected_tags')}")
+        elif etype == "union_tag_not_found":
+            lines.append(f"{file}: key '{key}' needs a 'kind' "
+                         f"({err.get('ctx', {}).get('discriminator', 'kind')})")
+        else:
+            msg = msg.removeprefix("Value error, ")
+            found = "" if etype == "missing" else f"found {_describe(err.get('input'))}; "
+            lines.append(f"{file}: key '{key}': {found}expected: {msg}")
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# loading
+
+
+def read_toml(path: Path) -> dict[str, Any]:
+    """Parse a TOML file, turning syntax errors into :class:`ScenarioError`."""
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise ScenarioError(f"file not found: {path}") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"{path} is a folder, expected a .toml scenario file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"not valid TOML: {exc}", file=str(path)) from None
+
+
+def scenario_from_dict(data: dict[str, Any], *, file: str = "<scenario>",
+                       path: Path | None = None) -> Scenario:
+    """Validate a raw dict (as parsed from TOML) into a :class:`Scenario`."""
+    try:
+        scenario = Scenario.model_validate({**data, "path": path, "raw": data})
+    except ValidationError as exc:
+        raise ScenarioError(format_validation_error(exc, data, file)) from None
+    except TeleopSimError:
+        raise
+    # controller params are validated by the family's own schema
+    scenario.controller_params()
+    for side in ("master", "slave"):
+        check_side(getattr(scenario, side), side, file)
+    from .expect import parse_expectations
+
+    parse_expectations(scenario.expect, file=file)
+    return scenario
+
+
+def check_side(side: SideConfig, name: str, file: str) -> None:
+    """Check arm, lock, params and initial-state lengths against the arm's model file."""
+    from .arms import list_arms, load_arm_spec
+    from .errors import ModelError
+
+    arms = list_arms()
+    if side.arm not in arms:
+        close = difflib.get_close_matches(side.arm, arms, n=1)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        raise ScenarioError(f"found unknown arm {side.arm!r}{hint}; expected one of "
+                            f"{', '.join(arms)}", file=file, key=f"{name}.arm")
+    try:
+        _, info = load_arm_spec(side.arm, {}, side.lock)
+    except ModelError as exc:
+        raise ScenarioError(str(exc), file=file, key=f"{name}.lock") from None
+    for param, value in side.params.items():
+        try:
+            load_arm_spec(side.arm, {param: value}, side.lock)
+        except ModelError as exc:
+            raise ScenarioError(str(exc), file=file, key=f"{name}.params.{param}") from None
+    for key in ("q0", "qd0"):
+        values = getattr(side, key)
+        if values is not None and len(values) != info.ndof:
+            raise ScenarioError(
+                f"found {len(values)} values; expected {info.ndof}, one per joint "
+                f"({', '.join(info.joints)})", file=file, key=f"{name}.{key}")
+
+
+def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
+    """Load, override and validate a scenario file.
+
+    ``path`` may also be the bare name of a shipped scenario (``imaida_sim_case2``).
+    Raises :class:`ScenarioError` with a message naming file, key, found and expected.
+    """
+    p = resolve_scenario_path(path)
+    raw = read_toml(p)
+    data = apply_overrides(raw, overrides, file=str(p))
+    return scenario_from_dict(data, file=str(p), path=p)
+
+
+def resolve_scenario_path(path: str | Path) -> Path:
+    """A path as given, or a shipped scenario's file when given its bare name."""
+    p = Path(path)
+    if p.exists() or p.suffix == ".toml" or len(p.parts) > 1:
+        return p
+    from .paths import scenarios_dir
+
+    shipped = scenarios_dir() / f"{p.name}.toml"
+    if shipped.is_file():
+        return shipped
+    known = sorted(f.stem for f in scenarios_dir().glob("*.toml"))
+    close = difflib.get_close_matches(p.name, known, n=1)
+    hint = f"; did you mean '{close[0]}'?" if close else ""
+    raise ScenarioError(f"no scenario file or shipped scenario named '{path}'{hint}")
+
+
+def dump_toml(data: Mapping[str, Any]) -> str:
+    """Serialize a raw scenario dict back to TOML (tables, arrays, inline tables in arrays)."""
+    lines: list[str] = []
+
+    def value(v: Any) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, (int, float)):
+            if isinstance(v, float) and not math.isfinite(v):
+                return "inf" if v > 0 else ("-inf" if v < 0 else "nan")
+            return repr(v)
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        if isinstance(v, Mapping):
+            return "{ " + ", ".join(f"{_key(k)} = {value(x)}" for k, x in v.items()) + " }"
+        if isinstance(v, (list, tuple)):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+    def table(prefix: str, t: Mapping[str, Any]) -> None:
+        scalars = {k: v for k, v in t.items() if not isinstance(v, Mapping)}
+        subs = {k: v for k, v in t.items() if isinstance(v, Mapping)}
+        if prefix:
+            lines.append(f"[{prefix}]")
+        for k, v in scalars.items():
+            lines.append(f"{_key(k)} = {value(v)}")
+        if prefix:
+            lines.append("")
+        for k, v in subs.items():
+            table(f"{prefix}.{_key(k)}" if prefix else _key(k), v)
+
+    table("", data)
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def _key(k: str) -> str:
+    return k if k.replace("_", "").replace("-", "").isalnum() else '"' + k + '"'
+
+
+__all__ = [
+    "Literal",
+    "Scenario",
+    "apply_overrides",
+    "dump_toml",
+    "load_scenario",
+    "parse_override",
+    "scenario_from_dict",
+    "typing",
+]

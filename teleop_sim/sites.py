@@ -1,0 +1,242 @@
+"""Site assembly: one MuJoCo world holding the master site and the slave site.
+
+The master site is the master arm plus the operator's hand; the slave site is the slave arm plus
+its tool plus the environment. Both live in one ``MjModel`` (one ``mj_step`` a tick, one viewer
+scene) but never touch: the slave's base sits ``SLAVE_OFFSET`` away from the master's, arm geoms
+collide only with environment geoms (see :mod:`teleop_sim.arms`), and the environment is attached
+to the slave's base frame only.
+
+Layout of the composed model (names are prefixed):
+
+- ``master/...`` the master arm; body ``master/hand`` welded at the master ``tip`` site, its mass
+  the operator's hand mass (Imaida eq. 3, m_op); sensor ``master/hand_force`` (force the master
+  exerts on the hand, site frame) and ``master/tip_vel`` (tip linear velocity, world frame).
+- ``slave/...`` the slave arm; body ``slave/tool`` welded at the slave ``tip`` site carrying a
+  small collision sphere; sensor ``slave/tool_force`` (force the slave exerts on the tool and
+  everything attached to it, i.e. on the environment: f_s of Imaida eq. 2) and
+  ``slave/tip_vel``.
+- ``env/...`` the environment (:mod:`teleop_sim.environments`), in the slave's base frame.
+
+Joints, dofs and actuators of each arm are contiguous (master first), so a side's state is a
+slice ``d.qpos[a:b]`` — a numpy view that stays valid for the whole run.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from .arms import ArmInfo, load_arm_spec
+from .errors import ModelError
+
+#: Position of the slave arm's base in the world (m). Far enough that the largest arm (0.7 m
+#: reach) and its environment never reach the master site.
+SLAVE_OFFSET = np.array([0.0, 2.5, 0.0])
+
+TOOL_RADIUS = 0.01  # m, collision sphere of the default tool (chosen: a fingertip-sized probe)
+
+
+@dataclass(frozen=True)
+class SiteBuild:
+    """What to build for one side: arm name, parameter overrides, locked joints, initial state."""
+
+    arm: str
+    params: Mapping[str, float] = field(default_factory=dict)
+    lock: Sequence[str] = ()
+    q0: Sequence[float] | None = None
+    qd0: Sequence[float] | None = None
+
+
+class ArmView:
+    """Named view of one arm inside the composed world.
+
+    ``q``, ``qd``, ``qdd`` and ``ctrl`` are numpy views into ``MjData`` (no copies, always current):
+    after ``mj_step1`` they hold tick k's state; ``qdd`` holds the acceleration of the last
+    physics step. Tip quantities are in the arm's **base frame** (the world frame shifted by the
+    base position; bases are never rotated), planar (x, y) components.
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, prefix: str, info: ArmInfo,
+                 base: np.ndarray, sensor_site: str, force_sensor: str, body: str) -> None:
+        self.prefix = prefix
+        self.info = info
+        self.model = model
+        self.data = data
+        self.base = np.asarray(base, dtype=float)
+        jids = [model.joint(prefix + j).id for j in info.joints]
+        qadr = [int(model.jnt_qposadr[j]) for j in jids]
+        vadr = [int(model.jnt_dofadr[j]) for j in jids]
+        aids = [model.actuator(prefix + j + "_motor").id for j in info.joints]
+        for seq, what in ((qadr, "qpos"), (vadr, "dof"), (aids, "actuator")):
+            if seq != list(range(seq[0], seq[0] + len(seq))):
+                raise ModelError(f"{prefix}: {what} addresses {seq} are not contiguous")
+        self.n = len(jids)
+        self.qpos_slice = slice(qadr[0], qadr[0] + self.n)
+        self.dof_slice = slice(vadr[0], vadr[0] + self.n)
+        self.ctrl_slice = slice(aids[0], aids[0] + self.n)
+        self.joint_types = [int(model.jnt_type[j]) for j in jids]
+        self.q = data.qpos[self.qpos_slice]
+        self.qd = data.qvel[self.dof_slice]
+        self.qdd = data.qacc[self.dof_slice]
+        self.ctrl = data.ctrl[self.ctrl_slice]
+        self.tip_site = model.site(prefix + info.tip_site).id
+        self.sensor_site = model.site(sensor_site).id
+        self.body = model.body(body).id
+        fs = model.sensor(force_sensor)
+        self.force_adr = int(model.sensor_adr[fs.id])
+        vs = model.sensor(prefix + "tip_vel")
+        self.vel_adr = int(model.sensor_adr[vs.id])
+        self._jac = np.zeros((3, model.nv))
+        self._jac_local = np.zeros((3, self.n))
+
+    # --- tip kinematics (valid after mj_step1 / mj_forward of the current state) -------------
+    def tip_position(self) -> np.ndarray:
+        """Tip position (3,) in the base frame, m."""
+        return self.data.site_xpos[self.tip_site] - self.base
+
+    def tip_velocity(self) -> np.ndarray:
+        """Tip linear velocity (3,) in world (= base) orientation, m/s (from the tip_vel sensor)."""
+        return self.data.sensordata[self.vel_adr:self.vel_adr + 3].copy()
+
+    def tip_jacobian(self) -> np.ndarray:
+        """Linear tip Jacobian (3, n) with respect to this arm's joints."""
+        mujoco.mj_jacSite(self.model, self.data, self._jac, None, self.tip_site)
+        self._jac_local[:] = self._jac[:, self.dof_slice]
+        return self._jac_local
+
+    # --- interaction force (valid after mj_step2: computed in the acceleration stage) --------
+    def force_world(self) -> np.ndarray:
+        """Force (3,) the arm exerts on its hand/tool body, world frame, N."""
+        rot = self.data.site_xmat[self.sensor_site].reshape(3, 3)
+        return rot @ self.data.sensordata[self.force_adr:self.force_adr + 3]
+
+    def generalized(self, force_world: np.ndarray) -> np.ndarray:
+        """Map a world force at the tip to joint space: J^T f, (n,)."""
+        return self.tip_jacobian().T @ force_world
+
+    def task_to_body_force(self, tau: np.ndarray) -> np.ndarray:
+        """World force F (3,) at the tip whose generalized force J^T F equals ``tau`` (n,).
+
+        F = J (J^T J)^-1 tau: the minimum-norm force producing the joint torques, used to apply a
+        joint-space operator force through the hand body so the hand's force sensor sees it.
+        """
+        jac = self.tip_jacobian()
+        gram = jac.T @ jac
+        return jac @ np.linalg.solve(gram, tau)
+
+
+@dataclass
+class World:
+    """The compiled world and its named views."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    spec: mujoco.MjSpec
+    master: ArmView
+    slave: ArmView
+    master_info: ArmInfo
+    slave_info: ArmInfo
+    master_spec: mujoco.MjSpec = field(repr=False)
+    slave_spec: mujoco.MjSpec = field(repr=False)
+    environment: object | None = None
+
+    def reset(self, master: SiteBuild, slave: SiteBuild) -> None:
+        """Reset MjData to the initial state given by ``q0``/``qd0`` (zeros by default)."""
+        mujoco.mj_resetData(self.model, self.data)
+        for view, build in ((self.master, master), (self.slave, slave)):
+            for arr, values, what in ((view.q, build.q0, "q0"), (view.qd, build.qd0, "qd0")):
+                if values is None:
+                    continue
+                if len(values) != view.n:
+                    raise ModelError(
+                        f"{view.prefix}{what}: found {len(values)} values, expected {view.n} "
+                        f"(joints {', '.join(view.info.joints)})"
+                    )
+                arr[:] = values
+        if self.environment is not None:
+            self.environment.reset(self.model, self.data)
+        mujoco.mj_forward(self.model, self.data)
+
+
+def _add_hand_or_tool(spec: mujoco.MjSpec, prefix: str, name: str, mass: float,
+                      collision: bool) -> tuple[str, str, mujoco.MjsBody]:
+    """Weld a body at the arm's tip site; put a force sensor and a tip velocity sensor on it."""
+    tip = spec.site(prefix + "tip")
+    if tip is None:
+        raise ModelError(f"arm under '{prefix}' has no site 'tip'")
+    parent = tip.parent
+    body = parent.add_body(name=prefix + name, pos=tip.pos, quat=tip.quat)
+    if mass > 0:
+        body.mass = mass
+        body.inertia = [1e-6, 1e-6, 1e-6]
+        body.explicitinertial = True
+    site_name = prefix + name + "_site"
+    body.add_site(name=site_name, size=[0.004, 0, 0])
+    if collision:
+        body.add_geom(name=prefix + name + "_collision", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                      size=[TOOL_RADIUS, 0, 0], contype=1, conaffinity=0, group=3,
+                      density=0, rgba=[0.9, 0.6, 0.1, 1])
+    sensor_name = prefix + name + "_force"
+    spec.add_sensor(name=sensor_name, type=mujoco.mjtSensor.mjSENS_FORCE,
+                    objtype=mujoco.mjtObj.mjOBJ_SITE, objname=site_name)
+    spec.add_sensor(name=prefix + "tip_vel", type=mujoco.mjtSensor.mjSENS_FRAMELINVEL,
+                    objtype=mujoco.mjtObj.mjOBJ_SITE, objname=prefix + "tip")
+    return site_name, sensor_name, body
+
+
+def build_world(master: SiteBuild, slave: SiteBuild, *, timestep: float,
+                hand_mass: float = 0.0, environment: object | None = None) -> World:
+    """Compose and compile the two-site world.
+
+    ``hand_mass`` (kg) is the operator hand's mass welded at the master tip; ``environment`` is an
+    environment config (:mod:`teleop_sim.environments`) attached in the slave's base frame.
+    Raises :class:`ModelError` for unknown arms, joints, parameters or a model that does not
+    compile.
+    """
+    world = mujoco.MjSpec()
+    world.modelname = "teleop_world"
+    world.option.timestep = timestep
+    world.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    world.copy_during_attach = True
+    specs = {}
+    infos = {}
+    for prefix, build, pos in (("master/", master, np.zeros(3)), ("slave/", slave, SLAVE_OFFSET)):
+        arm_spec, info = load_arm_spec(build.arm, build.params, build.lock)
+        arm_spec.option.timestep = timestep
+        arm_spec.option.integrator = world.option.integrator
+        frame = world.worldbody.add_frame(name=prefix + "mount", pos=pos)
+        world.attach(arm_spec, prefix=prefix, frame=frame)
+        specs[prefix] = arm_spec
+        infos[prefix] = info
+    m_site, m_sensor, _ = _add_hand_or_tool(world, "master/", "hand", hand_mass, collision=False)
+    s_site, s_sensor, tool_body = _add_hand_or_tool(world, "slave/", "tool", 0.0, collision=True)
+    if environment is not None:
+        from .environments import attach_environment
+
+        mount = world.worldbody.add_frame(name="env/mount", pos=SLAVE_OFFSET)
+        attach_environment(world, environment, mount=mount, tool_body=tool_body, prefix="env/",
+                           arm_spec=specs["slave/"])
+    try:
+        model = world.compile()
+    except ValueError as exc:  # MuJoCo reports compile errors as ValueError
+        raise ModelError(f"the assembled world does not compile: {exc}") from exc
+    data = mujoco.MjData(model)
+    master_view = ArmView(model, data, "master/", infos["master/"], np.zeros(3), m_site,
+                          m_sensor, "master/hand")
+    slave_view = ArmView(model, data, "slave/", infos["slave/"], SLAVE_OFFSET, s_site,
+                         s_sensor, "slave/tool")
+    env_runtime = None
+    if environment is not None:
+        from .environments import build_environment_runtime
+
+        env_runtime = build_environment_runtime(environment, model, prefix="env/",
+                                                tool_body_name="slave/tool")
+    w = World(model=model, data=data, spec=world, master=master_view, slave=slave_view,
+              master_info=infos["master/"], slave_info=infos["slave/"],
+              master_spec=specs["master/"], slave_spec=specs["slave/"],
+              environment=env_runtime)
+    w.reset(master, slave)
+    return w
