@@ -5,7 +5,7 @@ are built from the spec this module returns, so a locked or overridden arm is id
 
 Conventions every arm file ``models/arms/<name>/<name>.xml`` follows:
 
-- one root body ``base`` with identity pose (Pinocchio drops the pose of a jointless root body);
+- one root body ``base`` with identity pose and no joint (the frame of the arm's dynamics);
 - every joint named; one ``motor`` actuator per joint named ``<joint>_motor`` with gear 1;
 - a site named ``tip`` at the end effector, its frame aligned with the last link;
 - default classes ``visual`` (no collision) and ``collision``; arm collision geoms collide only

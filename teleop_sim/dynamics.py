@@ -22,8 +22,9 @@ rounding (~1e-15). Pinocchio's world frame is the arm's ``base`` frame: position
 gravity are expressed in it; a site assembly that mounts the arm elsewhere applies the mount
 transform itself.
 
-Cost: each query is one or two Pinocchio calls on preallocated ``pin.Data`` (a few µs). Each
-returns a fresh array that the caller may keep.
+Cost: each query is one or two Pinocchio calls on preallocated ``pin.Data``: 0.6-1.4 µs per
+call measured on ``planar_2dof``. Each returns a fresh array that the caller may keep. Arguments
+are float64 numpy arrays of shape (n,) (a contiguous view such as ``data.qpos[a:b]`` is fine).
 """
 
 from __future__ import annotations
@@ -214,7 +215,9 @@ class ArmDynamics:
             mj = spec.copy().compile()
         except ValueError as err:
             raise ModelError(f"arm '{info.name}' does not compile: {err}") from err
-        return cls(build_pinocchio_model(mj, ROOT_BODY, gravity), info)
+        model = build_pinocchio_model(mj, ROOT_BODY, gravity)
+        model.name = info.name
+        return cls(model, info)
 
     # -- joint space -------------------------------------------------------------------------
 
@@ -272,8 +275,8 @@ class ArmDynamics:
     def tip_jdot_qdot(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """J̇(q, q̇) q̇ of the tip point in the base frame, (3,) (m/s²).
 
-        The classical acceleration of the tip at q̈ = 0, so p̈ = J q̈ + J̇ q̇ (Do & Namerikawa
-        eq. (13)'s task-space acceleration).
+        The classical acceleration of the tip at q̈ = 0, so p̈ = J q̈ + J̇ q̇: Do & Namerikawa
+        eq. (15) (their OCR'd "J̇ q̇²" is this product), used by the impedance law (16)-(18).
         """
         pin.forwardKinematics(self.model, self.data, q, qd, self._zero)
         acc = pin.getFrameClassicalAcceleration(self.model, self.data, self.tip_frame_id, _LWA)

@@ -256,13 +256,20 @@ class PegInHole(ConfigModel):
     """Wall with a hole for Imaida & Senda's 2-DOF peg-in-hole task (Sec. 5, Figs 13-19).
 
     The wall's surface lies at y = ``surface_y`` facing -y (the operator pushes the peg against it
-    in +y), and a gap of width ``gap`` centred at x = ``hole_x`` runs ``depth`` into it, closed by
-    a bottom. The peg is the arm's tool (``peg_disk``). Rigid, hard contact.
+    in +y), and an opening of width ``gap + clearance`` centred at x = ``hole_x`` runs ``depth``
+    into it, closed by a bottom. The peg is the arm's tool (``peg_disk``). Rigid, hard contact.
     """
 
     kind: Literal["peg_in_hole"] = "peg_in_hole"
     hole_x: float = Field(-0.3, description="x of the hole's centre line, slave base frame [m]")
-    gap: float = Field(0.074, gt=0, description="width of the hole [m]")
+    gap: float = Field(0.074, gt=0, description="nominal width of the hole (the paper's) [m]")
+    clearance: float = Field(
+        0.0005,
+        ge=0,
+        description="added to gap: the opening is gap + clearance [m]. The paper's 74 mm disk in "
+        "a 74 mm gap is an interference fit for a rigid-body simulator: with zero clearance the "
+        "collision tolerance (~0.2 um overlap) squeezes the disk with ~250 N and it jams",
+    )
     depth: float = Field(0.05, gt=0, description="depth of the hole, surface to bottom [m]")
     surface_y: float = Field(0.45, description="y of the wall surface, slave base frame [m]")
     x_min: float = Field(-0.65, description="left end of the wall [m]")
@@ -273,12 +280,17 @@ class PegInHole(ConfigModel):
 
     @model_validator(mode="after")
     def _hole_inside_wall(self) -> PegInHole:
-        left, right = self.hole_x - self.gap / 2, self.hole_x + self.gap / 2
+        left, right = self.hole_x - self.opening / 2, self.hole_x + self.opening / 2
         if not self.x_min < left < right < self.x_max:
             raise ValueError(
                 f"hole [{left}, {right}] m is not inside the wall [{self.x_min}, {self.x_max}] m"
             )
         return self
+
+    @property
+    def opening(self) -> float:
+        """Width of the hole as built, gap + clearance [m]."""
+        return self.gap + self.clearance
 
     @property
     def bottom_y(self) -> float:
@@ -371,6 +383,8 @@ def _set_slide(joint: mujoco.MjsJoint, cfg: _Compliant) -> None:
     joint.springref = 0.0
     joint.limited = mujoco.mjtLimited.mjLIMITED_TRUE
     joint.range = [-cfg.travel, cfg.travel]
+    joint.solref_limit = list(HARD_SOLREF)  # the hard stop is as hard as the contact
+    joint.solimp_limit = list(HARD_SOLIMP)
 
 
 def _set_moving_body(body: mujoco.MjsBody, cfg: _Compliant, half: Vec3) -> None:
@@ -459,9 +473,10 @@ def peg_in_hole_boxes(cfg: PegInHole) -> dict[str, tuple[Vec3, Vec3]]:
     """Box geoms of the peg-in-hole wall: name -> (half-extents, centre), slave base frame [m].
 
     Wall segments span y in [surface_y, surface_y + depth + back_thickness] left and right of the
-    gap [hole_x - gap/2, hole_x + gap/2]; the bottom closes the gap at y = surface_y + depth.
+    opening [hole_x - w/2, hole_x + w/2], w = gap + clearance; the bottom closes it at
+    y = surface_y + depth.
     """
-    left, right = cfg.hole_x - cfg.gap / 2, cfg.hole_x + cfg.gap / 2
+    left, right = cfg.hole_x - cfg.opening / 2, cfg.hole_x + cfg.opening / 2
     y0, y1 = cfg.surface_y, cfg.surface_y + cfg.depth + cfg.back_thickness
     hz = cfg.height / 2
 

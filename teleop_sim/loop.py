@@ -106,7 +106,7 @@ class Simulation:
         m_build = SiteBuild(scenario.master.arm, scenario.master.params, scenario.master.lock,
                             scenario.master.q0, scenario.master.qd0)
         s_build = SiteBuild(scenario.slave.arm, scenario.slave.params, scenario.slave.lock,
-                            scenario.slave.q0, scenario.slave.qd0)
+                            scenario.slave.q0, scenario.slave.qd0, scenario.slave.tool)
         world = build_world(m_build, s_build, timestep=meta.physics_timestep,
                             hand_mass=_hand_mass(scenario, file),
                             environment=scenario.slave.environment)
@@ -165,32 +165,37 @@ class Simulation:
                                                                     * dt))))
         fwd, bwd = self.channel.forward, self.channel.backward
         master, slave = self.controllers.master, self.controllers.slave
-        m_ctrl, s_ctrl = mv.ctrl, sv.ctrl
-        m_tau, s_tau = master.tau, slave.tau
         m_out, s_out = master.outbox, slave.outbox
+        m_step, s_step = master.step, slave.step
+        fwd_receive, bwd_receive = fwd.receive, bwd.receive
+        fwd_send, bwd_send = fwd.send, bwd.send
+        limits = [(v.ctrl, lim) for v, lim in ((mv, sc.master.torque_limit),
+                                               (sv, sc.slave.torque_limit)) if lim is not None]
         op = self.operator
         joint_space = sc.operator.space == "joint"
         perception = self._perception()
         op.reset(perception.master_x.copy())
-        hand = mv.body
-        tool = sv.body
-        xfrc = d.xfrc_applied
+        hand_force = d.xfrc_applied[mv.body, :3]
+        tool_force = d.xfrc_applied[sv.body, :3]
         ext = self.external_force
         has_ext = bool(np.any(ext))
-        env = world.environment
+        env_apply = world.environment.apply if world.environment is not None else None
         push = self._hand_force_mapper()
+        hand_table = self._static_hand_forces(push)
         substeps = self.substeps
-        lim_q = sc.limits.max_abs_q
-        lim_qd = sc.limits.max_abs_qd
+        lim_q2 = sc.limits.max_abs_q ** 2
+        lim_qd2 = sc.limits.max_abs_qd ** 2
         qpos, qvel = d.qpos, d.qvel
-        warn0 = d.warning.number[list(_BAD_WARNINGS)].sum()
-        rec_qpos, rec_qvel = rec.qpos, rec.qvel
+        warn_ids = list(_BAD_WARNINGS)
+        warn0 = d.warning.number[warn_ids].sum()
         rec_rx_f, rec_rx_b = rec.rx_forward, rec.rx_backward
         record_after = rec.record_after_step
         needs_force = perception.needs_force
         task_space_perception = not joint_space
         vision = perception.slave_x is not None
+        op_force = op.force
         step1, step2, step = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step
+        isfinite = math.isfinite
         diverged = False
         reason = ""
         every = max(1, n // 100)
@@ -199,29 +204,30 @@ class Simulation:
         for k in range(n):
             t = k * dt
             step1(m, d)
-            rx_f = fwd.receive(k)
-            rx_b = bwd.receive(k)
-            master.step(k, t, rx_b)
-            slave.step(k, t, rx_f)
-            m_ctrl[:] = m_tau
-            s_ctrl[:] = s_tau
-            fwd.send(k, m_out)
-            bwd.send(k, s_out)
-            perception.t = t
-            if task_space_perception:
-                perception.update_task(mv, sv)
-            elif vision:
-                perception.slave_x[:] = sv.q
-            if needs_force:
-                perception.update_force(mv, joint_space)
-            f_op = op.force(k, perception)
-            xfrc[hand, :3] = push(f_op)
+            rx_f = fwd_receive(k)
+            rx_b = bwd_receive(k)
+            # controllers write their torques straight into MjData.ctrl (their tau is a view)
+            m_step(k, t, rx_b)
+            s_step(k, t, rx_f)
+            for ctrl, lim in limits:
+                np.clip(ctrl, -lim, lim, out=ctrl)
+            fwd_send(k, m_out)
+            bwd_send(k, s_out)
+            if hand_table is not None:
+                hand_force[:] = hand_table[k]
+            else:
+                perception.t = t
+                if task_space_perception:
+                    perception.update_task(mv, sv)
+                elif vision:
+                    perception.slave_x[:] = sv.q
+                if needs_force:
+                    perception.update_force(mv, joint_space)
+                hand_force[:] = push(op_force(k, perception))
             if has_ext:
-                xfrc[tool, :3] = ext[k]
-            if env is not None:
-                env.apply(d)
-            rec_qpos[k] = qpos
-            rec_qvel[k] = qvel
+                tool_force[:] = ext[k]
+            if env_apply is not None:
+                env_apply(d)
             rec_rx_f[k] = rx_f
             rec_rx_b[k] = rx_b
             step2(m, d)
@@ -229,18 +235,19 @@ class Simulation:
             for _ in range(substeps - 1):
                 step(m, d)
             vv = float(qvel @ qvel)
-            if not math.isfinite(vv) or vv > lim_qd * lim_qd:
-                diverged, reason = True, f"|q̇| exceeded {lim_qd} at t = {t:.4f} s"
+            if not isfinite(vv) or vv > lim_qd2:
+                diverged, reason = True, f"|q̇| exceeded {sc.limits.max_abs_qd} at t = {t:.4f} s"
                 break
-            qq = float(qpos @ qpos)
-            if not math.isfinite(qq) or qq > lim_q * lim_q:
-                diverged, reason = True, f"|q| exceeded {lim_q} at t = {t:.4f} s"
-                break
-            if k % 16 == 0 and d.warning.number[list(_BAD_WARNINGS)].sum() != warn0:
-                diverged, reason = True, f"MuJoCo instability warning at t = {t:.4f} s"
-                break
-            if progress is not None and k % every == 0:
-                progress(k, n)
+            if k & 15 == 0:
+                qq = float(qpos @ qpos)
+                if not isfinite(qq) or qq > lim_q2:
+                    diverged, reason = True, f"|q| exceeded {sc.limits.max_abs_q} at t = {t:.4f} s"
+                    break
+                if d.warning.number[warn_ids].sum() != warn0:
+                    diverged, reason = True, f"MuJoCo instability warning at t = {t:.4f} s"
+                    break
+                if progress is not None and k % every < 16:
+                    progress(k, n)
         wall = time.perf_counter() - wall0
         n_done = k + 1 if n else 0
         if diverged:
@@ -263,6 +270,24 @@ class Simulation:
         # impedance do not, so the per-tick force mapping is skipped for them
         return LoopPerception.create(world, sc.operator.space, vision,
                                      needs_force=sc.operator.task is not None)
+
+    def _static_hand_forces(self, push: Callable[[np.ndarray], np.ndarray]) -> np.ndarray | None:
+        """(n_ticks, 3) hand forces when they depend on time only, else None.
+
+        True for profile-only operators (no task script, no hand damping or stiffness) whose
+        force mapping is constant (task space, or slide joints): the hot loop then copies a row.
+        """
+        cfg = self.scenario.operator
+        imp = cfg.impedance
+        passive = any(np.any(np.asarray(v, dtype=float) != 0) for v in (imp.damping,
+                                                                        imp.stiffness))
+        view = self.world.master
+        constant = cfg.space == "task" or all(
+            jt == int(mujoco.mjtJoint.mjJNT_SLIDE) for jt in view.joint_types)
+        if cfg.task is not None or passive or not constant:
+            return None
+        muscle = self.operator.muscle
+        return np.array([push(muscle[k]) for k in range(self.n_ticks)])
 
     def _hand_force_mapper(self) -> Callable[[np.ndarray], np.ndarray]:
         """Map the operator's force (its space) to the world force on the hand body (3,)."""

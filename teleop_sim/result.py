@@ -39,54 +39,46 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from .sites import sensor_slice
+
 
 @dataclass
 class RunRecord:
-    """Preallocated raw buffers, one row per control tick (geometry every ``geometry_every``)."""
+    """Preallocated raw buffers, one row per control tick (geometry every ``geometry_every``).
 
-    qpos: np.ndarray
-    qvel: np.ndarray
-    qacc: np.ndarray
-    ctrl: np.ndarray
+    ``sensordata`` carries q, q̇, τ, tip positions, interaction forces and sensor-site
+    orientations (the ``rec/*`` sensors of :func:`teleop_sim.sites._add_record_sensors`), so a
+    tick costs one copy of it plus q̈, the hand force and the two received payloads.
+    """
+
     sensordata: np.ndarray
-    tip_xpos: np.ndarray  # (N, 2, 3) master, slave tip sites
-    sensor_xmat: np.ndarray  # (N, 2, 9) master hand, slave tool sensor sites
+    qacc: np.ndarray
     hand_xfrc: np.ndarray  # (N, 3)
     rx_forward: np.ndarray
     rx_backward: np.ndarray
     geometry_every: int
     geom_xpos: np.ndarray  # (G, nbody, 3)
     geom_xquat: np.ndarray  # (G, nbody, 4) wxyz
-    tip_sites: list[int] = field(default_factory=list)
-    sensor_sites: list[int] = field(default_factory=list)
     hand_body: int = 0
 
     @classmethod
     def allocate(cls, world, channel, n: int, geometry_every: int) -> RunRecord:
         m = world.model
         g = n // geometry_every + 1
-        rec = cls(
-            qpos=np.zeros((n, m.nq)), qvel=np.zeros((n, m.nv)), qacc=np.zeros((n, m.nv)),
-            ctrl=np.zeros((n, m.nu)), sensordata=np.zeros((n, m.nsensordata)),
-            tip_xpos=np.zeros((n, 2, 3)), sensor_xmat=np.zeros((n, 2, 9)),
+        return cls(
+            sensordata=np.zeros((n, m.nsensordata)), qacc=np.zeros((n, m.nv)),
             hand_xfrc=np.zeros((n, 3)),
             rx_forward=np.zeros((n, channel.forward.width)),
             rx_backward=np.zeros((n, channel.backward.width)),
             geometry_every=geometry_every,
             geom_xpos=np.zeros((g, m.nbody, 3)), geom_xquat=np.zeros((g, m.nbody, 4)),
-            tip_sites=[world.master.tip_site, world.slave.tip_site],
-            sensor_sites=[world.master.sensor_site, world.slave.sensor_site],
             hand_body=world.master.body,
         )
-        return rec
 
     def record_after_step(self, k: int, d: mujoco.MjData) -> None:
         """Copy the buffers of step k (called right after ``mj_step2``)."""
-        self.qacc[k] = d.qacc
-        self.ctrl[k] = d.ctrl
         self.sensordata[k] = d.sensordata
-        self.tip_xpos[k] = d.site_xpos[self.tip_sites]
-        self.sensor_xmat[k] = d.site_xmat[self.sensor_sites]
+        self.qacc[k] = d.qacc
         self.hand_xfrc[k] = d.xfrc_applied[self.hand_body, :3]
         if k % self.geometry_every == 0:
             j = k // self.geometry_every
@@ -94,10 +86,21 @@ class RunRecord:
             self.geom_xquat[j] = d.xquat
 
 
-def _generalized(world, view, qpos: np.ndarray, f_world: np.ndarray) -> np.ndarray:
-    """Jᵀ f per tick (N, n). Constant J for slide arms; else recompute kinematics per sample."""
+def _quat_rotate(quat: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors v (N, 3) by unit quaternions (N, 4) wxyz."""
+    w = quat[:, :1]
+    u = quat[:, 1:]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def _generalized(world, view, q: np.ndarray, f_world: np.ndarray) -> np.ndarray:
+    """Jᵀ f per tick (N, n) from the arm's joint positions q (N, n).
+
+    Constant J for slide arms; else the kinematics are recomputed per sample (~3 µs each).
+    """
     m = world.model
-    n = qpos.shape[0]
+    n = q.shape[0]
     out = np.zeros((n, view.n))
     jac = np.zeros((3, m.nv))
     scratch = mujoco.MjData(m)
@@ -108,7 +111,7 @@ def _generalized(world, view, qpos: np.ndarray, f_world: np.ndarray) -> np.ndarr
         mujoco.mj_jacSite(m, scratch, jac, None, view.tip_site)
         return f_world @ jac[:, view.dof_slice]
     for k in range(n):
-        scratch.qpos[:] = qpos[k]
+        scratch.qpos[view.qpos_slice] = q[k]
         mujoco.mj_kinematics(m, scratch)
         mujoco.mj_comPos(m, scratch)
         mujoco.mj_jacSite(m, scratch, jac, None, view.tip_site)
@@ -153,18 +156,18 @@ class Result:
         n = n_done
         a: dict[str, np.ndarray] = {"t": np.arange(n) * dt}
         sign = {"master": -1.0, "slave": 1.0}
-        for i, (side, view) in enumerate((("master", world.master), ("slave", world.slave))):
-            a[f"{side}.q"] = record.qpos[:n, view.qpos_slice].copy()
-            a[f"{side}.qd"] = record.qvel[:n, view.dof_slice].copy()
+        sd = record.sensordata[:n]
+        for side, view in (("master", world.master), ("slave", world.slave)):
+            a[f"{side}.q"] = sd[:, view.rec_q].copy()
+            a[f"{side}.qd"] = sd[:, view.rec_qd].copy()
             a[f"{side}.qdd"] = record.qacc[:n, view.dof_slice].copy()
-            a[f"{side}.tau"] = record.ctrl[:n, view.ctrl_slice].copy()
-            a[f"{side}.x"] = record.tip_xpos[:n, i, :2] - view.base[:2]
-            a[f"{side}.xd"] = record.sensordata[:n, view.vel_adr:view.vel_adr + 2].copy()
-            rot = record.sensor_xmat[:n, i].reshape(n, 3, 3)
-            local = record.sensordata[:n, view.force_adr:view.force_adr + 3]
-            f_world = sign[side] * np.einsum("nij,nj->ni", rot, local)
+            a[f"{side}.tau"] = sd[:, view.rec_tau].copy()
+            a[f"{side}.x"] = sd[:, view.rec_tip][:, :2] - view.base[:2]
+            a[f"{side}.xd"] = sd[:, view.vel_adr:view.vel_adr + 2].copy()
+            local = sd[:, view.force_adr:view.force_adr + 3]
+            f_world = sign[side] * _quat_rotate(sd[:, view.rec_quat], local)
             a[f"{side}.f"] = f_world[:, :2].copy()
-            a[f"{side}.f_joint"] = _generalized(world, view, record.qpos[:n], f_world)
+            a[f"{side}.f_joint"] = _generalized(world, view, a[f"{side}.q"], f_world)
         for line, rx, layout, receiver in (
             ("fwd", record.rx_forward, controllers.master.layout, "slave"),
             ("bwd", record.rx_backward, controllers.slave.layout, "master"),
@@ -178,9 +181,10 @@ class Result:
         a["operator.muscle"] = np.asarray(operator.muscle[:n], dtype=float).copy()
         a["operator.hand_force"] = record.hand_xfrc[:n].copy()
         a["slave.external_force"] = external_force[:n, :2].copy()
-        arm_q = world.master.n + world.slave.n
-        if world.model.nq > arm_q:
-            a["env.q"] = record.qpos[:n, arm_q:].copy()
+        env_joints = [world.model.joint(j).name for j in range(world.model.njnt)
+                      if world.model.joint(j).name.startswith("env/")]
+        if env_joints:
+            a["env.q"] = sd[:, sensor_slice(world.model, [f"rec/q/{j}" for j in env_joints])]
         for side, ctl in (("master", controllers.master), ("slave", controllers.slave)):
             for name, arr in ctl.traces.items():
                 a[f"{side}.ctrl.{name}"] = np.asarray(arr[:n]).copy()

@@ -85,8 +85,10 @@ class SideConfig(ConfigModel):
 
 
 class SlaveConfig(SideConfig):
-    """``[slave]``: the slave arm plus its environment."""
+    """``[slave]``: the slave arm plus its tool and environment."""
 
+    tool: str | None = Field(None, description="tool welded at the tip (models/tools), e.g. "
+                             "peg_disk; default: a 10 mm probe sphere")
     environment: EnvironmentConfig | None = None
     external_force: list[ForceProfileConfig] = Field(
         default_factory=list,
@@ -361,12 +363,12 @@ def check_side(side: SideConfig, name: str, file: str) -> None:
         raise ScenarioError(f"found unknown arm {side.arm!r}{hint}; expected one of "
                             f"{', '.join(arms)}", file=file, key=f"{name}.arm")
     try:
-        _, info = load_arm_spec(side.arm, {}, side.lock)
+        _, info = load_arm_spec(side.arm, {}, side.lock, tool=getattr(side, "tool", None))
     except ModelError as exc:
         raise ScenarioError(str(exc), file=file, key=f"{name}.lock") from None
     for param, value in side.params.items():
         try:
-            load_arm_spec(side.arm, {param: value}, side.lock)
+            load_arm_spec(side.arm, {param: value}, side.lock, tool=getattr(side, "tool", None))
         except ModelError as exc:
             raise ScenarioError(str(exc), file=file, key=f"{name}.params.{param}") from None
     for key in ("q0", "qd0"):

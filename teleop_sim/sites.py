@@ -48,6 +48,7 @@ class SiteBuild:
     lock: Sequence[str] = ()
     q0: Sequence[float] | None = None
     qd0: Sequence[float] | None = None
+    tool: str | None = None
 
 
 class ArmView:
@@ -89,6 +90,12 @@ class ArmView:
         self.force_adr = int(model.sensor_adr[fs.id])
         vs = model.sensor(prefix + "tip_vel")
         self.vel_adr = int(model.sensor_adr[vs.id])
+        joints = [prefix + j for j in info.joints]
+        self.rec_q = sensor_slice(model, [f"rec/q/{j}" for j in joints])
+        self.rec_qd = sensor_slice(model, [f"rec/qd/{j}" for j in joints])
+        self.rec_tau = sensor_slice(model, [f"rec/tau/{j}_motor" for j in joints])
+        self.rec_tip = sensor_slice(model, [f"rec/tip/{prefix}"])
+        self.rec_quat = sensor_slice(model, [f"rec/quat/{sensor_site}"])
         self._jac = np.zeros((3, model.nv))
         self._jac_local = np.zeros((3, self.n))
 
@@ -162,11 +169,29 @@ class World:
 
 
 def _add_hand_or_tool(spec: mujoco.MjSpec, prefix: str, name: str, mass: float,
-                      collision: bool) -> tuple[str, str, mujoco.MjsBody]:
-    """Weld a body at the arm's tip site; put a force sensor and a tip velocity sensor on it."""
+                      collision: bool, info: ArmInfo) -> tuple[str, str, mujoco.MjsBody]:
+    """Weld a body at the arm's tip site; put a force sensor and a tip velocity sensor on it.
+
+    When the arm carries a tool (:func:`teleop_sim.arms.load_arm_spec` ``tool=``), the tool's
+    root body is the sensing body instead: the sensor sits on its ``mount`` site and measures
+    everything acting on the tool (contact, held objects) plus the tool's own inertia.
+    """
     tip = spec.site(prefix + "tip")
     if tip is None:
         raise ModelError(f"arm under '{prefix}' has no site 'tip'")
+    sensor_name = prefix + name + "_force"
+    spec.add_sensor(name=prefix + "tip_vel", type=mujoco.mjtSensor.mjSENS_FRAMELINVEL,
+                    objtype=mujoco.mjtObj.mjOBJ_SITE, objname=prefix + "tip")
+    if info.tool_body is not None:
+        from .arms import TOOL_PREFIX
+
+        body = spec.body(prefix + info.tool_body)
+        site_name = prefix + TOOL_PREFIX + "mount"
+        if body is None or spec.site(site_name) is None:
+            raise ModelError(f"tool '{info.tool}' needs a root body and a site 'mount'")
+        spec.add_sensor(name=sensor_name, type=mujoco.mjtSensor.mjSENS_FORCE,
+                        objtype=mujoco.mjtObj.mjOBJ_SITE, objname=site_name)
+        return site_name, sensor_name, body
     parent = tip.parent
     body = parent.add_body(name=prefix + name, pos=tip.pos, quat=tip.quat)
     if mass > 0:
@@ -179,12 +204,45 @@ def _add_hand_or_tool(spec: mujoco.MjSpec, prefix: str, name: str, mass: float,
         body.add_geom(name=prefix + name + "_collision", type=mujoco.mjtGeom.mjGEOM_SPHERE,
                       size=[TOOL_RADIUS, 0, 0], contype=1, conaffinity=0, group=3,
                       density=0, rgba=[0.9, 0.6, 0.1, 1])
-    sensor_name = prefix + name + "_force"
     spec.add_sensor(name=sensor_name, type=mujoco.mjtSensor.mjSENS_FORCE,
                     objtype=mujoco.mjtObj.mjOBJ_SITE, objname=site_name)
-    spec.add_sensor(name=prefix + "tip_vel", type=mujoco.mjtSensor.mjSENS_FRAMELINVEL,
-                    objtype=mujoco.mjtObj.mjOBJ_SITE, objname=prefix + "tip")
     return site_name, sensor_name, body
+
+
+def _add_record_sensors(spec: mujoco.MjSpec, sensor_sites: list[str]) -> None:
+    """Sensors that make ``d.sensordata`` a complete per-tick record (one copy a tick).
+
+    ``rec/q/<joint>``, ``rec/qd/<joint>`` (position/velocity stage: computed in ``mj_step1`` at
+    the tick's state), ``rec/tau/<actuator>`` (acceleration stage), ``rec/tip/<side>`` (tip
+    position, world) and ``rec/quat/<site>`` (orientation of the force-sensor sites, to rotate
+    their site-frame forces to the world after the run).
+    """
+    joints = [j for j in spec.joints
+              if j.type in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)]
+    for kind, stype in (("q", mujoco.mjtSensor.mjSENS_JOINTPOS),
+                        ("qd", mujoco.mjtSensor.mjSENS_JOINTVEL)):
+        for joint in joints:  # all q first, then all q̇: each arm's block is contiguous
+            spec.add_sensor(name=f"rec/{kind}/{joint.name}", type=stype,
+                            objtype=mujoco.mjtObj.mjOBJ_JOINT, objname=joint.name)
+    for act in spec.actuators:
+        spec.add_sensor(name=f"rec/tau/{act.name}", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
+                        objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=act.name)
+    for side in ("master/", "slave/"):
+        spec.add_sensor(name=f"rec/tip/{side}", type=mujoco.mjtSensor.mjSENS_FRAMEPOS,
+                        objtype=mujoco.mjtObj.mjOBJ_SITE, objname=side + "tip")
+    for site in sensor_sites:
+        spec.add_sensor(name=f"rec/quat/{site}", type=mujoco.mjtSensor.mjSENS_FRAMEQUAT,
+                        objtype=mujoco.mjtObj.mjOBJ_SITE, objname=site)
+
+
+def sensor_slice(model: mujoco.MjModel, names: list[str]) -> slice:
+    """Contiguous ``sensordata`` slice covering the named sensors (in order)."""
+    adrs = [int(model.sensor_adr[model.sensor(n).id]) for n in names]
+    dims = [int(model.sensor_dim[model.sensor(n).id]) for n in names]
+    for a, b, da in zip(adrs, adrs[1:], dims, strict=False):
+        if b != a + da:
+            raise ModelError(f"sensors {names} are not contiguous in sensordata")
+    return slice(adrs[0], adrs[-1] + dims[-1])
 
 
 def build_world(master: SiteBuild, slave: SiteBuild, *, timestep: float,
@@ -204,36 +262,39 @@ def build_world(master: SiteBuild, slave: SiteBuild, *, timestep: float,
     specs = {}
     infos = {}
     for prefix, build, pos in (("master/", master, np.zeros(3)), ("slave/", slave, SLAVE_OFFSET)):
-        arm_spec, info = load_arm_spec(build.arm, build.params, build.lock)
+        arm_spec, info = load_arm_spec(build.arm, build.params, build.lock, tool=build.tool)
         arm_spec.option.timestep = timestep
         arm_spec.option.integrator = world.option.integrator
         frame = world.worldbody.add_frame(name=prefix + "mount", pos=pos)
         world.attach(arm_spec, prefix=prefix, frame=frame)
         specs[prefix] = arm_spec
         infos[prefix] = info
-    m_site, m_sensor, _ = _add_hand_or_tool(world, "master/", "hand", hand_mass, collision=False)
-    s_site, s_sensor, tool_body = _add_hand_or_tool(world, "slave/", "tool", 0.0, collision=True)
+    m_site, m_sensor, hand_body = _add_hand_or_tool(world, "master/", "hand", hand_mass,
+                                                    collision=False, info=infos["master/"])
+    s_site, s_sensor, tool_body = _add_hand_or_tool(world, "slave/", "tool", 0.0,
+                                                    collision=True, info=infos["slave/"])
     if environment is not None:
         from .environments import attach_environment
 
         mount = world.worldbody.add_frame(name="env/mount", pos=SLAVE_OFFSET)
         attach_environment(world, environment, mount=mount, tool_body=tool_body, prefix="env/",
                            arm_spec=specs["slave/"])
+    _add_record_sensors(world, [m_site, s_site])
     try:
         model = world.compile()
     except ValueError as exc:  # MuJoCo reports compile errors as ValueError
         raise ModelError(f"the assembled world does not compile: {exc}") from exc
     data = mujoco.MjData(model)
     master_view = ArmView(model, data, "master/", infos["master/"], np.zeros(3), m_site,
-                          m_sensor, "master/hand")
+                          m_sensor, hand_body.name)
     slave_view = ArmView(model, data, "slave/", infos["slave/"], SLAVE_OFFSET, s_site,
-                         s_sensor, "slave/tool")
+                         s_sensor, tool_body.name)
     env_runtime = None
     if environment is not None:
         from .environments import build_environment_runtime
 
         env_runtime = build_environment_runtime(environment, model, prefix="env/",
-                                                tool_body_name="slave/tool")
+                                                tool_body_name=tool_body.name)
     w = World(model=model, data=data, spec=world, master=master_view, slave=slave_view,
               master_info=infos["master/"], slave_info=infos["slave/"],
               master_spec=specs["master/"], slave_spec=specs["slave/"],

@@ -11,14 +11,23 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 
 BASE_1DOF: dict[str, Any] = {
-    "scenario": {"name": "test_1dof", "duration": 1.0, "control_period": 0.001,
-                 "physics_timestep": 0.001, "seed": 0},
+    "scenario": {
+        "name": "test_1dof",
+        "duration": 1.0,
+        "control_period": 0.001,
+        "physics_timestep": 0.001,
+        "seed": 0,
+    },
     "master": {"arm": "linear_1dof", "params": {"mass": 1.0, "damping": 0.0}},
     "slave": {"arm": "linear_1dof", "params": {"mass": 1.0, "damping": 0.0}},
-    "operator": {"impedance": {"mass": 0.0, "damping": 0.0, "stiffness": 0.0},
-                 "force": [{"kind": "step", "value": 1.0, "start": 0.1, "stop": 0.5}]},
-    "channel": {"forward": {"kind": "constant", "delay": 0.05},
-                "backward": {"kind": "constant", "delay": 0.05}},
+    "operator": {
+        "impedance": {"mass": 0.0, "damping": 0.0, "stiffness": 0.0},
+        "force": [{"kind": "step", "value": 1.0, "start": 0.1, "stop": 0.5}],
+    },
+    "channel": {
+        "forward": {"kind": "constant", "delay": 0.05},
+        "backward": {"kind": "constant", "delay": 0.05},
+    },
     "controller": {"kind": "pd", "K": 10.0, "D1": 0.5, "D2": 0.0},
 }
 

@@ -95,14 +95,6 @@ def test_compiles_and_steps_2s_without_warnings(variant) -> None:
     assert np.max(np.abs(data.qpos)) > 1e-3  # it did move
 
 
-def _conaffinity_xfail(name: str):
-    if name == "linear_1dof":
-        # the lead's file sets conaffinity="1" on its collision class (reported); strict, so the
-        # fix is noticed
-        return pytest.param(name, marks=pytest.mark.xfail(strict=True, reason="conaffinity=1"))
-    return name
-
-
 @pytest.mark.parametrize("name", ARMS)
 def test_every_element_is_named_and_conventions_hold(name: str) -> None:
     spec, info = load_arm_spec(name)
@@ -145,7 +137,7 @@ def test_every_element_is_named_and_conventions_hold(name: str) -> None:
         assert model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0
 
 
-@pytest.mark.parametrize("name", [_conaffinity_xfail(a) for a in ARMS])
+@pytest.mark.parametrize("name", ARMS)
 def test_collision_geoms_collide_only_with_environment(name: str) -> None:
     model, _ = _compile(name)
     collision = [g for g in range(model.ngeom) if model.geom(g).name.endswith("_collision")]

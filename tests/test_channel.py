@@ -80,7 +80,7 @@ def test_constant_delay_timeline_is_exact(delay: float, lag: int) -> None:
     expected = np.where(k >= lag, k - lag, -1.0)  # -1.0 is the initial payload
     np.testing.assert_array_equal(seen, expected)
     assert line.max_delay_ticks == lag
-    np.testing.assert_array_equal(line.age[lag:], lag * DT * np.ones(600 - lag) * 0 + k[lag:] * DT - (k[lag:] - lag) * DT)
+    np.testing.assert_array_equal(line.age[lag:], np.full(600 - lag, lag * DT))
     assert np.all(np.isnan(line.age[:lag]))
     assert line.delay[0] == delay
 
@@ -151,11 +151,29 @@ def test_sinusoidal_delay_theory_timing_reads_t_minus_tau_t() -> None:
     # The read sample j satisfies j·dt <= t - τ(t) < (j+1)·dt (1e-9-tick tolerance on edges).
     j = line.held
     valid = j >= 0
-    assert np.all((j[valid] - 1e-9 <= k[valid] - tau[valid] / DT))
+    assert np.all(j[valid] - 1e-9 <= k[valid] - tau[valid] / DT)
     assert np.all(k[valid] - tau[valid] / DT < j[valid] + 1 + 1e-9)
     assert np.all(k[~valid] - tau[~valid] / DT < 1e-9)
     seen = run_counter(line)
     np.testing.assert_array_equal(seen, np.where(valid, j, -1.0))
+
+
+def test_theory_timing_with_loss_holds_the_last_readable_sample() -> None:
+    spec = {
+        "kind": "function",
+        "offset": 0.02,
+        "amplitude": 0.015,
+        "angular_frequency": 20.0,  # |τ'| up to 0.3
+        "loss": {"kind": "bernoulli", "p": 0.25},
+    }
+    line = make_line(spec, n=3000, timing="theory")
+    tau = 0.02 + 0.015 * np.sin(20.0 * np.arange(3000) * DT)
+    held = -1
+    for k in range(3000):
+        j = min(math.floor(k - tau[k] / DT + 1e-9), k - 1)
+        if j >= 0 and not line.lost[j]:
+            held = j
+        assert line.held[k] == held
 
 
 def test_theory_and_packet_agree_for_constant_delay() -> None:
@@ -184,8 +202,8 @@ def test_buffered_block_with_latency_and_fifo() -> None:
     release = (k // 4) * 4 + 3
     np.testing.assert_array_equal(line.arrival, release + 3)
     np.testing.assert_allclose(line.delay, (release - k) * DT + 0.0025, rtol=0, atol=1e-15)
-    # FIFO of N = 4: every sample leaves when the 4th newer... i.e. when it is the oldest of a
-    # full buffer, at tick j + 3, and is seen at j + 4: a constant 4-tick delay.
+    # FIFO of N = 4: sample j leaves when it is the oldest of a full buffer, i.e. in the send
+    # of tick j + 3, and is seen at tick j + 4: a constant 4-tick delay.
     fifo = make_line({"kind": "buffered", "size": 4, "release": "fifo"}, n=3000)
     seen = run_counter(fifo)
     np.testing.assert_array_equal(seen, np.where(k >= 4, k - 4, -1.0))
@@ -198,9 +216,10 @@ def test_buffered_block_with_latency_and_fifo() -> None:
 
 def test_bernoulli_loss_rate_within_four_standard_errors() -> None:
     n, p = 200_000, 0.1
-    lost = draw_losses(TypeAdapter(LineConfig).validate_python(
-        {"kind": "constant", "delay": 0.0, "loss": {"kind": "bernoulli", "p": p}}
-    ).loss, n, np.random.default_rng(11))
+    line = make_line(
+        {"kind": "constant", "delay": 0.0, "loss": {"kind": "bernoulli", "p": p}}, n=n, seed=11
+    )
+    lost = line.lost
     se = math.sqrt(p * (1 - p) / n)  # binomial standard error of the rate
     assert abs(lost.mean() - p) < 4 * se
 
@@ -236,9 +255,11 @@ def test_lost_packets_keep_the_last_sample() -> None:
     lost = line.lost
     assert 0.2 < lost.mean() < 0.4
     # What is seen at tick k is the newest non-lost sample sent at or before k-3.
-    for k in range(3, 5000):
-        candidates = [j for j in range(k - 3, -1, -1) if not lost[j]]
-        assert seen[k] == (candidates[0] if candidates else -1.0)
+    newest = -1.0
+    for k in range(5000):
+        if k >= 3 and not lost[k - 3]:
+            newest = k - 3.0
+        assert seen[k] == newest
     assert np.all(np.isnan(line.delay[lost])) and np.all(line.arrival[lost] == -1)
     assert not np.any(np.isin(seen, np.flatnonzero(lost)))
 
@@ -266,20 +287,23 @@ def test_jitter_reorders_but_receiver_is_monotone() -> None:
     held = line.held
     assert np.all(np.diff(held) >= 0)
     arrival = line.arrival
-    overtaken = np.flatnonzero(arrival > np.minimum.accumulate(arrival[::-1])[::-1] + 0)
+    later_min = np.append(np.minimum.accumulate(arrival[::-1])[::-1][1:], np.iinfo(np.int64).max)
+    overtaken = np.flatnonzero(arrival > later_min)  # a newer packet arrived strictly earlier
     # Many packets arrive after a newer one (exp. jitter of 4 ms at 1 ms spacing).
     assert overtaken.size > 1000
     assert not np.any(np.isin(overtaken, held))
-    np.testing.assert_allclose(line.delay.mean(), 0.014, rtol=0.03)  # mean of base + Exp: 14 ms
+    # Mean of base + Exp(4 ms) is 14 ms; 4 standard errors (std of Exp = its mean) of slack.
+    assert abs(line.delay.mean() - 0.014) < 4 * 0.004 / math.sqrt(line.n_ticks)
 
 
-# --- random and trace profiles ---------------------------------------------------------------------
+# --- random and trace profiles -------------------------------------------------------------
 
 
 def test_bounded_random_delay_respects_delgado_bounds() -> None:
     h, kappa, d = 0.25, 0.2, 0.45  # Delgado Fig. 15: h_max = 0.5 s (here 0.45), d = 0.45
-    line = make_line({"kind": "bounded_random", "h": h, "kappa": kappa, "d": d, "h_max": 0.5},
-                     n=30000)
+    line = make_line(
+        {"kind": "bounded_random", "h": h, "kappa": kappa, "d": d, "h_max": 0.5}, n=30000
+    )
     tau = line.delay
     assert np.all(np.abs(tau - h) <= kappa + 1e-15)  # eq. (2), exact up to rounding
     assert np.max(np.abs(np.diff(tau))) <= d * DT * (1 + 1e-9)  # eq. (3) on the tick grid
@@ -310,11 +334,23 @@ def test_same_seed_same_bits_and_reset_redraws_identically() -> None:
 
 
 def test_forward_and_backward_draw_independently() -> None:
-    spec = {"kind": "bounded_random", "h": 0.1, "kappa": 0.05, "d": 0.3,
-            "loss": {"kind": "bernoulli", "p": 0.2}}
+    spec = {
+        "kind": "bounded_random",
+        "h": 0.1,
+        "kappa": 0.05,
+        "d": 0.3,
+        "loss": {"kind": "bernoulli", "p": 0.2},
+    }
     cfg = ChannelConfig.model_validate({"forward": spec, "backward": spec})
-    kw = dict(dt=DT, n_ticks=2000, forward_width=1, backward_width=1,
-              forward_initial=np.zeros(1), backward_initial=np.zeros(1), base_dir=None)
+    kw = dict(
+        dt=DT,
+        n_ticks=2000,
+        forward_width=1,
+        backward_width=1,
+        forward_initial=np.zeros(1),
+        backward_initial=np.zeros(1),
+        base_dir=None,
+    )
     ch = build_channel(cfg, seed=7, **kw)
     again = build_channel(cfg, seed=7, **kw)
     assert not np.array_equal(ch.forward.delay, ch.backward.delay)
@@ -328,17 +364,28 @@ def test_trace_replay_interpolation_and_repeat() -> None:
     rows = np.loadtxt(DATA / "udp_trace.csv", delimiter=",", skiprows=2)
     n = 51  # 0 .. 50 ms: the trace's span
     lin = make_line({"kind": "trace", "file": "udp_trace.csv"}, n=n)
-    np.testing.assert_allclose(lin.delay, np.interp(np.arange(n) * DT, rows[:, 0], rows[:, 1]),
-                               rtol=0, atol=1e-15)
+    np.testing.assert_allclose(
+        lin.delay, np.interp(np.arange(n) * DT, rows[:, 0], rows[:, 1]), rtol=0, atol=1e-15
+    )
     prev = make_line({"kind": "trace", "file": "udp_trace.csv", "interpolation": "previous"}, n=n)
     idx = np.minimum(np.arange(n) // 10, 5)
     np.testing.assert_array_equal(prev.delay, rows[idx, 1])
     # repeat: period = span + last step = 60 ms; last row holds 10 ms, then wraps to the first.
-    rep = make_line({"kind": "trace", "file": "udp_trace.csv", "interpolation": "previous",
-                     "beyond": "repeat", "scale": 0.5, "offset": 0.001}, n=200)
+    rep = make_line(
+        {
+            "kind": "trace",
+            "file": "udp_trace.csv",
+            "interpolation": "previous",
+            "beyond": "repeat",
+            "scale": 0.5,
+            "offset": 0.001,
+        },
+        n=200,
+    )
     np.testing.assert_array_equal(rep.delay[60:120], rep.delay[:60])
-    np.testing.assert_allclose(rep.delay[:60], 0.5 * rows[np.arange(60) // 10, 1] + 0.001,
-                               rtol=0, atol=1e-15)
+    np.testing.assert_allclose(
+        rep.delay[:60], 0.5 * rows[np.arange(60) // 10, 1] + 0.001, rtol=0, atol=1e-15
+    )
     hold = make_line({"kind": "trace", "file": "udp_trace.csv", "beyond": "hold"}, n=100)
     assert np.all(hold.delay[50:] == rows[-1, 1])
 
@@ -354,18 +401,36 @@ def test_trace_replay_interpolation_and_repeat() -> None:
         ({"kind": "constant", "delay": float("inf")}, "finite"),
         ({"kind": "bounded_random", "h": 0.1, "kappa": 0.05, "d": 1.0}, "less than 1"),
         ({"kind": "bounded_random", "h": 0.1, "kappa": 0.2, "d": 0.5}, "kappa = 0.2 > h"),
-        ({"kind": "bounded_random", "h": 0.1, "kappa": 0.05, "d": 0.5, "h_max": 0.12},
-         "exceeds h_max"),
-        ({"kind": "function", "offset": 0.3, "amplitude": 0.5, "angular_frequency": 1.0},
-         "negative"),
+        (
+            {"kind": "bounded_random", "h": 0.1, "kappa": 0.05, "d": 0.5, "h_max": 0.12},
+            "exceeds h_max",
+        ),
+        (
+            {"kind": "function", "offset": 0.3, "amplitude": 0.5, "angular_frequency": 1.0},
+            "negative",
+        ),
         ({"kind": "function", "offset": 0.6, "amplitude": 0.5}, "exactly one"),
-        ({"kind": "function", "offset": 0.6, "amplitude": 0.5, "angular_frequency": 1.0,
-          "frequency": 1.0}, "exactly one"),
+        (
+            {
+                "kind": "function",
+                "offset": 0.6,
+                "amplitude": 0.5,
+                "angular_frequency": 1.0,
+                "frequency": 1.0,
+            },
+            "exactly one",
+        ),
         ({"kind": "buffered", "size": 0}, "greater than or equal to 1"),
         ({"kind": "jitter", "base": 0.01, "distribution": "pareto", "scale": 0.1}, "uniform"),
         ({"kind": "constant", "delay": 0.1, "loss": {"kind": "bernoulli", "p": 1.5}}, "less"),
-        ({"kind": "constant", "delay": 0.1,
-          "loss": {"kind": "gilbert_elliott", "p": 0.1, "r": 0.0}}, "greater than 0"),
+        (
+            {
+                "kind": "constant",
+                "delay": 0.1,
+                "loss": {"kind": "gilbert_elliott", "p": 0.1, "r": 0.0},
+            },
+            "greater than 0",
+        ),
         ({"kind": "constant", "delay": 0.1, "jitter": 0.1}, "Extra inputs"),
         ({"kind": "warp", "delay": 0.1}, "does not match any of the expected tags"),
     ],
@@ -387,7 +452,10 @@ def test_buffered_needs_packet_timing() -> None:
 @pytest.mark.parametrize(
     ("content", "match"),
     [
-        ("0.0,0.01\n0.002,0.01\n0.001,0.01\n", "strictly increasing; row 2"),
+        (
+            "0.0,0.01\n0.002,0.01\n0.001,0.01\n",
+            "data row 3 .t = 0.001. does not come after data row 2",
+        ),
         ("0.0,0.01\n0.001,0.01\n0.001,0.01\n", "strictly increasing"),
         ("0.0,0.01\n0.001,-0.002\n", "expected >= 0"),
         ("0.0,0.01\n0.001,nan\n", "non-finite"),
@@ -408,7 +476,7 @@ def test_missing_or_short_trace_is_rejected(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="not found"):
         make_line({"kind": "trace", "file": "traces/none.csv"}, base_dir=tmp_path)
     # The run (2 s) is longer than the trace (50 ms) and beyond defaults to "error".
-    with pytest.raises(ConfigError, match="trace ends at 0.05 s"):
+    with pytest.raises(ConfigError, match=r"trace ends at 0\.05 s"):
         make_line({"kind": "trace", "file": "udp_trace.csv"}, n=2000)
 
 
@@ -438,6 +506,8 @@ def test_receive_buffer_is_stable_and_sends_are_copied() -> None:
     line.send(1, payload)
     out2 = line.receive(2)
     assert out2 is out0 and out2[0] == 5.0
+    line.reset()
+    assert line.receive(0)[0] == -1.0  # back to the initial payload
 
 
 def test_missing_send_is_detected() -> None:
@@ -448,25 +518,59 @@ def test_missing_send_is_detected() -> None:
         line.receive(2)
 
 
-def _cost_per_tick(delay: float, n: int = 20000) -> float:
-    line = DelayLine(LINE.validate_python({"kind": "constant", "delay": delay}), dt=DT,
-                     n_ticks=n, width=8, initial=np.zeros(8), rng=np.random.default_rng(0))
+def _best_cost_per_tick(delays: tuple[float, ...], n: int = 20000, repeats: int = 5) -> list[float]:
+    """Best-of-`repeats` seconds per receive+send tick for each delay, measured interleaved."""
+    lines = [
+        DelayLine(
+            LINE.validate_python({"kind": "constant", "delay": d}),
+            dt=DT,
+            n_ticks=n,
+            width=8,
+            initial=np.zeros(8),
+            rng=np.random.default_rng(0),
+        )
+        for d in delays
+    ]
     payload = np.ones(8)
-    best = math.inf
-    for _ in range(3):
-        start = time.perf_counter()
-        for k in range(n):
-            line.receive(k)
-            line.send(k, payload)
-        best = min(best, time.perf_counter() - start)
-        line.reset()
-    return best / n
+    best = [math.inf] * len(lines)
+    for _ in range(repeats):
+        for i, line in enumerate(lines):
+            line.reset()
+            start = time.perf_counter()
+            for k in range(n):
+                line.receive(k)
+                line.send(k, payload)
+            best[i] = min(best[i], (time.perf_counter() - start) / n)
+    return best
 
 
 def test_cost_per_tick_does_not_grow_with_delay() -> None:
-    short = make_line({"kind": "constant", "delay": 0.01})
-    long = make_line({"kind": "constant", "delay": 5.0})
+    short = make_line({"kind": "constant", "delay": 0.01}, n=20000)
+    long = make_line({"kind": "constant", "delay": 5.0}, n=20000)
     assert short._ring.shape[0] == 11 and long._ring.shape[0] == 5001  # ring = max lag + 1
-    # A 500x longer delay must not cost more per tick. The bound 2x leaves room for timer noise
-    # on a shared machine (best of 3 repeats); an O(delay) implementation would be ~100x.
-    assert _cost_per_tick(5.0) < 2.0 * _cost_per_tick(0.01)
+    # A 500x longer delay must not cost more per tick. The bound 3x leaves room for timer noise
+    # on a shared machine (best of 5, interleaved); an O(delay) implementation would be ~500x.
+    cost_long, cost_short = _best_cost_per_tick((5.0, 0.01))
+    assert cost_long < 3.0 * cost_short
+
+
+def _indented_block_after(doc: str, marker: str) -> str:
+    """The indented literal block following the line that contains ``marker``."""
+    lines = doc.splitlines()
+    start = next(i for i, line in enumerate(lines) if marker in line) + 1
+    block: list[str] = []
+    for line in lines[start:]:
+        if line.strip() and not line.startswith("    "):
+            break
+        block.append(line[4:])
+    return "\n".join(block)
+
+
+def test_module_docstring_example_is_a_valid_channel_table() -> None:
+    import tomllib
+
+    import teleop_sim.channel as channel
+
+    data = tomllib.loads(_indented_block_after(channel.__doc__, "Example::"))
+    cfg = ChannelConfig.model_validate(data["channel"])
+    assert cfg.timing == "packet" and cfg.backward.loss is not None

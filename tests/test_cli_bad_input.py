@@ -42,52 +42,100 @@ def _set(data: dict, dotted: str, value) -> dict:
 
 # (case id, builder producing TOML text, substring the message must contain)
 BAD = [
-    ("missing_duration", lambda: dump_toml(_drop(scenario_dict(), "scenario.duration")),
-     "scenario.duration"),
-    ("missing_controller", lambda: dump_toml(_drop(scenario_dict(), "controller")),
-     "controller"),
-    ("wrong_type_duration", lambda: dump_toml(_set(scenario_dict(), "scenario.duration", "long")),
-     "scenario.duration"),
-    ("negative_duration", lambda: dump_toml(_set(scenario_dict(), "scenario.duration", -1.0)),
-     "scenario.duration"),
-    ("unknown_controller", lambda: dump_toml(_set(scenario_dict(), "controller.kind", "pdd")),
-     "controller"),
-    ("unknown_arm", lambda: dump_toml(_set(scenario_dict(), "master.arm", "no_such_arm")),
-     "no_such_arm"),
-    ("negative_delay", lambda: dump_toml(_set(scenario_dict(), "channel.forward.delay", -0.01)),
-     "channel.forward.delay"),
-    ("period_not_multiple",
-     lambda: dump_toml(_set(scenario_dict(), "scenario.physics_timestep", 0.0003)),
-     "physics_timestep"),
-    ("negative_gain", lambda: dump_toml(_set(scenario_dict(), "controller.K", -10.0)),
-     "controller"),
-    ("unknown_controller_key", lambda: dump_toml(_set(scenario_dict(), "controller.Kp", 1.0)),
-     "controller.Kp"),
+    (
+        "missing_duration",
+        lambda: dump_toml(_drop(scenario_dict(), "scenario.duration")),
+        "scenario.duration",
+    ),
+    ("missing_controller", lambda: dump_toml(_drop(scenario_dict(), "controller")), "controller"),
+    (
+        "wrong_type_duration",
+        lambda: dump_toml(_set(scenario_dict(), "scenario.duration", "long")),
+        "scenario.duration",
+    ),
+    (
+        "negative_duration",
+        lambda: dump_toml(_set(scenario_dict(), "scenario.duration", -1.0)),
+        "scenario.duration",
+    ),
+    (
+        "unknown_controller",
+        lambda: dump_toml(_set(scenario_dict(), "controller.kind", "pdd")),
+        "controller",
+    ),
+    (
+        "unknown_arm",
+        lambda: dump_toml(_set(scenario_dict(), "master.arm", "no_such_arm")),
+        "no_such_arm",
+    ),
+    (
+        "negative_delay",
+        lambda: dump_toml(_set(scenario_dict(), "channel.forward.delay", -0.01)),
+        "channel.forward.delay",
+    ),
+    (
+        "period_not_multiple",
+        lambda: dump_toml(_set(scenario_dict(), "scenario.physics_timestep", 0.0003)),
+        "physics_timestep",
+    ),
+    (
+        "negative_gain",
+        lambda: dump_toml(_set(scenario_dict(), "controller.K", -10.0)),
+        "controller",
+    ),
+    (
+        "unknown_controller_key",
+        lambda: dump_toml(_set(scenario_dict(), "controller.Kp", 1.0)),
+        "controller.Kp",
+    ),
     ("broken_toml", lambda: "[scenario\nname = 'x'\n", "not valid TOML"),
     ("unknown_top_key", lambda: dump_toml({**scenario_dict(), "extra": {"a": 1}}), "extra"),
-    ("unknown_nested_key_did_you_mean",
-     lambda: dump_toml(_set(scenario_dict(), "scenario.durration", 1.0)), "did you mean"),
-    ("unknown_delay_kind", lambda: dump_toml(_set(scenario_dict(), "channel.forward.kind", "cst")),
-     "channel.forward"),
-    ("unknown_profile_kind",
-     lambda: dump_toml(_set(scenario_dict(), "operator.force.0.kind", "stepp")),
-     "operator.force.0"),
-    ("bad_name", lambda: dump_toml(_set(scenario_dict(), "scenario.name", "a b/c")),
-     "scenario.name"),
-    ("q0_wrong_length", lambda: dump_toml(_set(scenario_dict(), "master.q0", [0.0, 1.0])),
-     "q0"),
-    ("unknown_arm_param", lambda: dump_toml(_set(scenario_dict(), "master.params",
-                                                 {"weight": 1.0})), "weight"),
-    ("negative_mass_param", lambda: dump_toml(_set(scenario_dict(), "slave.params",
-                                                   {"mass": -1.0})), "mass"),
-    ("bad_expect_check", lambda: dump_toml({**scenario_dict(),
-                                            "expect": {"max_abs_tau_slave": {"aprox": 1.0}}}),
-     "expect.max_abs_tau_slave"),
-    ("approx_without_tolerance",
-     lambda: dump_toml({**scenario_dict(), "expect": {"max_abs_tau_slave": {"approx": 1.0}}}),
-     "tolerance"),
-    ("negative_seed", lambda: dump_toml(_set(scenario_dict(), "scenario.seed", -3)),
-     "scenario.seed"),
+    (
+        "unknown_nested_key_did_you_mean",
+        lambda: dump_toml(_set(scenario_dict(), "scenario.durration", 1.0)),
+        "did you mean",
+    ),
+    (
+        "unknown_delay_kind",
+        lambda: dump_toml(_set(scenario_dict(), "channel.forward.kind", "cst")),
+        "channel.forward",
+    ),
+    (
+        "unknown_profile_kind",
+        lambda: dump_toml(_set(scenario_dict(), "operator.force.0.kind", "stepp")),
+        "operator.force.0",
+    ),
+    (
+        "bad_name",
+        lambda: dump_toml(_set(scenario_dict(), "scenario.name", "a b/c")),
+        "scenario.name",
+    ),
+    ("q0_wrong_length", lambda: dump_toml(_set(scenario_dict(), "master.q0", [0.0, 1.0])), "q0"),
+    (
+        "unknown_arm_param",
+        lambda: dump_toml(_set(scenario_dict(), "master.params", {"weight": 1.0})),
+        "weight",
+    ),
+    (
+        "negative_mass_param",
+        lambda: dump_toml(_set(scenario_dict(), "slave.params", {"mass": -1.0})),
+        "mass",
+    ),
+    (
+        "bad_expect_check",
+        lambda: dump_toml({**scenario_dict(), "expect": {"max_abs_tau_slave": {"aprox": 1.0}}}),
+        "expect.max_abs_tau_slave",
+    ),
+    (
+        "approx_without_tolerance",
+        lambda: dump_toml({**scenario_dict(), "expect": {"max_abs_tau_slave": {"approx": 1.0}}}),
+        "tolerance",
+    ),
+    (
+        "negative_seed",
+        lambda: dump_toml(_set(scenario_dict(), "scenario.seed", -3)),
+        "scenario.seed",
+    ),
 ]
 
 
@@ -111,8 +159,17 @@ def test_validate_reports_the_same_errors(tmp_path, capsys) -> None:
 
 def test_bad_override_exits_2(tmp_path, capsys) -> None:
     path = _write(tmp_path, dump_toml(scenario_dict()))
-    code = main(["run", str(path), "--set", "operator.force.3.value=2", "--quiet",
-                 "--out", str(tmp_path / "o")])
+    code = main(
+        [
+            "run",
+            str(path),
+            "--set",
+            "operator.force.3.value=2",
+            "--quiet",
+            "--out",
+            str(tmp_path / "o"),
+        ]
+    )
     assert code == 2
     assert "operator.force.3" in capsys.readouterr().err
 

@@ -21,9 +21,22 @@ from teleop_sim.scenario import scenario_from_dict
 from .conftest import scenario_dict
 
 
-def reference(K: float, D1: float, D2: float, T: float, h: float, duration: float,
-              m_m: float, m_s: float, m_w: float, c_w: float, b_w: float,
-              f_start: float, f_stop: float, f_value: float) -> tuple[np.ndarray, np.ndarray]:
+def reference(
+    K: float,
+    D1: float,
+    D2: float,
+    T: float,
+    h: float,
+    duration: float,
+    m_m: float,
+    m_s: float,
+    m_w: float,
+    c_w: float,
+    b_w: float,
+    f_start: float,
+    f_stop: float,
+    f_value: float,
+) -> tuple[np.ndarray, np.ndarray]:
     n = round(duration / h)
     d = round(T / h)
     xm = np.zeros(n + 1)
@@ -61,15 +74,37 @@ def test_loop_equals_reference_integrator(case: str) -> None:
     duration = 40.0
     data = scenario_dict(
         scenario={"duration": duration},
-        operator={"impedance": {"mass": 0.0, "damping": 0.0, "stiffness": 0.0},
-                  "force": [{"kind": "step", "value": 1.0, "start": 10.0, "stop": 20.0}]},
-        slave={"environment": {"kind": "grasped_object", "mass": c["m_w"], "damping": 0.0,
-                               "stiffness": c["c_w"]}},
+        operator={
+            "impedance": {"mass": 0.0, "damping": 0.0, "stiffness": 0.0},
+            "force": [{"kind": "step", "value": 1.0, "start": 10.0, "stop": 20.0}],
+        },
+        slave={
+            "environment": {
+                "kind": "grasped_object",
+                "mass": c["m_w"],
+                "damping": 0.0,
+                "stiffness": c["c_w"],
+            }
+        },
         controller={"kind": "pd", "K": 10.0, "D1": c["D1"], "D2": c["D2"]},
     )
     result = run(scenario_from_dict(data))
-    xm_ref, xs_ref = reference(10.0, c["D1"], c["D2"], 0.05, 0.001, duration, 1.0, 1.0,
-                               c["m_w"], c["c_w"], 0.0, 10.0, 20.0, 1.0)
+    xm_ref, xs_ref = reference(
+        10.0,
+        c["D1"],
+        c["D2"],
+        0.05,
+        0.001,
+        duration,
+        1.0,
+        1.0,
+        c["m_w"],
+        c["c_w"],
+        0.0,
+        10.0,
+        20.0,
+        1.0,
+    )
     assert result.completed and not result.diverged
     assert result["master.q"].shape == (40000, 1)
     np.testing.assert_allclose(result["master.q"][:, 0], xm_ref, rtol=0, atol=1e-9)

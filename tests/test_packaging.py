@@ -28,9 +28,20 @@ def test_source_checkout_finds_the_repository_folders() -> None:
 def test_non_editable_install_ships_models_and_scenarios(tmp_path: Path) -> None:
     target = tmp_path / "site"
     subprocess.run(
-        [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
-         "--target", str(target), str(REPO)],
-        check=True, cwd=tmp_path,
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--no-deps",
+            "--no-build-isolation",
+            "--target",
+            str(target),
+            str(REPO),
+        ],
+        check=True,
+        cwd=tmp_path,
     )
     probe = textwrap.dedent(
         f"""
@@ -50,6 +61,7 @@ def test_non_editable_install_ships_models_and_scenarios(tmp_path: Path) -> None
         print('ok', m)
         """
     )
-    out = subprocess.run([sys.executable, "-c", probe], check=True, cwd=tmp_path,
-                         capture_output=True, text=True)
+    out = subprocess.run(
+        [sys.executable, "-c", probe], check=True, cwd=tmp_path, capture_output=True, text=True
+    )
     assert out.stdout.startswith("ok")

@@ -11,7 +11,7 @@
 
   <default>
     <default class="rubber_wall">
-      <joint type="slide" axis="1 0 0" solreflimit="0.002 1"/>
+      <joint type="slide" axis="1 0 0" solreflimit="0.002 1" solimplimit="0.99 0.999 0.001"/>
       <site size="0.005" rgba="1 0 0 1" group="4"/>
       <default class="visual">
         <geom contype="0" conaffinity="0" group="2" density="0"/>

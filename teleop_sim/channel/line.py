@@ -205,7 +205,7 @@ class DelayLine:
             k = int(bad[0])
             raise ConfigError(
                 f"delay line ({self.config.kind}): delay at t = {k * self.dt:.6g} s is "
-                f"{delay[k]!r}; expected a finite delay >= 0"
+                f"{float(delay[k])}; expected a finite delay >= 0"
             )
 
     def send(self, k: int, payload: np.ndarray) -> None:

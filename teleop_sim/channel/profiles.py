@@ -232,7 +232,7 @@ def _trace_sampler(config: TraceDelay, base_dir: Path | None) -> DelaySampler:
     negative = np.flatnonzero(delays < 0.0)
     if negative.size:
         i = int(negative[0])
-        raise ConfigError(f"{what}: data row {i + 1} has delay {delays[i]!r} s; expected >= 0")
+        raise ConfigError(f"{what}: data row {i + 1} has delay {float(delays[i])} s; expected >= 0")
     times = times - times[0]
     delays = config.scale * delays + config.offset
     t_last = float(times[-1])
@@ -253,7 +253,10 @@ def _trace_sampler(config: TraceDelay, base_dir: Path | None) -> DelaySampler:
                 f"{what}: the run needs delays up to t = {float(t.max()):.6g} s but the trace "
                 f"ends at {t_last:.6g} s; use a longer trace or beyond = 'hold' / 'repeat'"
             )
-        tq = np.mod(t, period) if config.beyond == "repeat" else t
+        tq = t
+        if config.beyond == "repeat":
+            # Wrap with a tolerance: t = 60 ms must map to 0, not to 59.999... ms (fmod would).
+            tq = np.maximum(t - period * np.floor(t / period + 1e-9), 0.0)
         if config.interpolation == "linear":
             return np.interp(tq, times, delays)
         idx = np.searchsorted(times, tq + 1e-12, side="right") - 1

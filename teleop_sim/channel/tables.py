@@ -87,6 +87,6 @@ def check_increasing(times: np.ndarray, *, what: str) -> None:
         if bad.size:
             i = int(bad[0]) + 1
             raise ConfigError(
-                f"{what}: times must be strictly increasing; row {i} has t = {times[i]!r} "
-                f"after t = {times[i - 1]!r}"
+                f"{what}: times must be strictly increasing; data row {i + 1} (t = "
+                f"{float(times[i])}) does not come after data row {i} (t = {float(times[i - 1])})"
             )

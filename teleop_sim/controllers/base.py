@@ -91,6 +91,9 @@ class PairContext:
 class SiteController:
     """Base class: holds ``tau`` (n,), ``outbox`` (layout width,) and optional traces.
 
+    ``tau`` is a view of this arm's ``MjData.ctrl`` entries: write it in place
+    (``self.tau[:] = ...`` / ``self.tau[0] = ...``), never rebind it.
+
     ``traces`` maps a signal name to a preallocated (n_ticks,) or (n_ticks, m) array the
     controller fills at index k (e.g. variable damping, passivity-observer energy); the loop
     saves them as ``<side>.ctrl.<name>``.
@@ -104,7 +107,8 @@ class SiteController:
         self.n = ctx.view.n
         self.layout = layout
         self.peer = peer_layout
-        self.tau = np.zeros(self.n)
+        # a view of MjData.ctrl: writing tau is commanding the motors (no copy in the loop)
+        self.tau = ctx.view.ctrl
         self.outbox = np.zeros(layout.width)
         self.traces: dict[str, np.ndarray] = {}
 

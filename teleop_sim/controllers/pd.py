@@ -119,7 +119,7 @@ class _PDSide(SiteController):
 
 @register("pd", PDParams)
 def build_pd(params: PDParams, ctx: PairContext) -> ControllerPair:
-    """Imaida & Senda PD: grounded (Type A) or grounded + relative damping (Type B), eqs 10-20."""
+    """Imaida & Senda PD: grounded (Type A) or grounded + relative (Type B), eqs 10-11, 19-20."""
     if ctx.master.n != ctx.slave.n:
         raise ValueError(f"pd needs arms with equal joint counts; master has {ctx.master.n}, "
                          f"slave {ctx.slave.n}")

@@ -155,9 +155,10 @@ class Operator:
         self.phase_index = np.full(self.n_ticks, -1, dtype=np.int16)
         self.rest = np.zeros(self.dim)
         self._out = np.zeros(self.dim)
-        self._tmp = np.zeros(self.dim)
         self._task_force = np.zeros(self.dim)
         self._passive = bool(np.any(self._damping) or np.any(self._stiffness))
+        self._damping_l = self._damping.tolist()
+        self._stiffness_l = self._stiffness.tolist()
         self.reset(np.zeros(self.dim))
 
     def reset(self, rest_position: np.ndarray) -> None:
@@ -168,6 +169,7 @@ class Operator:
                 f"operator: rest position has shape {rest.shape}; expected ({self.dim},)"
             )
         self.rest[:] = rest if self._rest_cfg is None else self._rest_cfg
+        self._rest_l = self.rest.tolist()
         self.muscle[:] = self._profiles
         self.phase_index.fill(-1)
         if self._task is not None:
@@ -209,12 +211,12 @@ class Operator:
             self._task.step(k, perception, self._task_force)
             np.add(self._profiles[k], self._task_force, out=muscle)
             self.phase_index[k] = self._task.index
-        out[:] = muscle
         if self._passive:
-            tmp = self._tmp
-            np.multiply(self._damping, perception.master_xd, out=tmp)
-            out -= tmp
-            np.subtract(perception.master_x, self.rest, out=tmp)
-            tmp *= self._stiffness
-            out -= tmp
+            # Python floats: for 1-2 components this is ~2x faster than chained numpy ufuncs.
+            x, xd = perception.master_x, perception.master_xd
+            damping, stiffness, rest = self._damping_l, self._stiffness_l, self._rest_l
+            for i in range(self.dim):
+                out[i] = muscle[i] - damping[i] * xd[i] - stiffness[i] * (x[i] - rest[i])
+        else:
+            out[:] = muscle
         return out

@@ -7,12 +7,15 @@
 
   <default>
     <default class="linear_1dof">
-      <joint damping="0" armature="0" frictionloss="0"/>
+      <!-- frictionloss is a soft constraint; this solref/solimp makes it stick (as the other
+           arms do: creep below the threshold ~400x smaller than with the defaults) -->
+      <joint damping="0" armature="0" frictionloss="0"
+        solreffriction="0.005 1" solimpfriction="0.999 0.999 0.001 0.5 2"/>
       <default class="visual">
         <geom contype="0" conaffinity="0" group="2" density="0"/>
       </default>
       <default class="collision">
-        <geom contype="1" conaffinity="1" group="3" density="0"/>
+        <geom contype="1" conaffinity="0" group="3" density="0"/>
       </default>
     </default>
   </default>

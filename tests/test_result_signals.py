@@ -1,0 +1,83 @@
+"""Named signals carry the physics they claim (sensor timing, frames and signs).
+
+On the 1-DOF rig every signal has a closed form in terms of the others, so each check is exact
+up to float rounding (1e-9 N or m: far below any modelling effect, far above round-off).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from teleop_sim.loop import run
+from teleop_sim.scenario import scenario_from_dict
+
+from .conftest import scenario_dict
+
+
+def _run(**changes):
+    return run(scenario_from_dict(scenario_dict(**changes)))
+
+
+def test_forces_positions_and_signs_on_the_linear_rig() -> None:
+    m_op, b_op, c_op = 0.5, 2.0, 20.0
+    m_w, b_w, c_w = 1.5, 0.3, 40.0
+    r = _run(
+        operator={
+            "impedance": {"mass": m_op, "damping": b_op, "stiffness": c_op},
+            "force": [{"kind": "step", "value": 2.0, "start": 0.1, "stop": 0.6}],
+        },
+        slave={
+            "environment": {"kind": "grasped_object", "mass": m_w, "damping": b_w, "stiffness": c_w}
+        },
+        controller={"kind": "pd", "K": 30.0, "D1": 1.0, "D2": 0.5},
+    )
+    t = r["t"]
+    assert t.shape == (1000,) and t[1] - t[0] == 0.001
+    xm, vm, am = r["master.q"][:, 0], r["master.qd"][:, 0], r["master.qdd"][:, 0]
+    xs, vs, a_s = r["slave.q"][:, 0], r["slave.qd"][:, 0], r["slave.qdd"][:, 0]
+    # Imaida eq. (3): f_m = τ_op − m_op ẍ_m − b_op ẋ_m − c_op x_m (force of operator on master)
+    tau_op = np.where((t >= 0.1) & (t < 0.6), 2.0, 0.0)
+    np.testing.assert_allclose(
+        r["master.f"][:, 0], tau_op - m_op * am - b_op * vm - c_op * xm, atol=1e-9
+    )
+    # Imaida eq. (4): f_s = m_w ẍ_s + b_w ẋ_s + c_w x_s (force of slave on the held object)
+    np.testing.assert_allclose(r["slave.f"][:, 0], m_w * a_s + b_w * vs + c_w * xs, atol=1e-9)
+    # eqs (1)-(2) with b = 0: τ_m + f_m = m ẍ_m, τ_s − f_s = m ẍ_s (m = 1 kg each)
+    np.testing.assert_allclose(r["master.tau"][:, 0] + r["master.f"][:, 0], am, atol=1e-9)
+    np.testing.assert_allclose(r["slave.tau"][:, 0] - r["slave.f"][:, 0], a_s, atol=1e-9)
+    # planar: no y force, joint-space force equals the x force on a slide along x
+    np.testing.assert_allclose(r["slave.f"][:, 1], 0.0, atol=1e-9)
+    np.testing.assert_allclose(r["slave.f_joint"][:, 0], r["slave.f"][:, 0], atol=1e-12)
+    # tip = carriage + 0.03 m (the tip site's offset in linear_1dof.xml), velocity = q̇
+    np.testing.assert_allclose(r["master.x"][:, 0], xm + 0.03, atol=1e-12)
+    np.testing.assert_allclose(r["slave.xd"][:, 0], vs, atol=1e-12)
+    # the slave received x_m(t − 50 ms) exactly
+    np.testing.assert_array_equal(r["slave.received.q"][50:, 0], xm[:-50])
+    np.testing.assert_array_equal(r["slave.received.q"][:50, 0], 0.0)
+    assert np.max(np.abs(xs)) > 1e-3  # the test moved something
+
+
+def test_same_scenario_twice_is_bit_identical() -> None:
+    a = _run()
+    b = _run()
+    assert a.arrays.keys() == b.arrays.keys()
+    for key in a.arrays:
+        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+    assert a.metrics == b.metrics or all(
+        (np.isnan(a.metrics[k]) and np.isnan(b.metrics[k])) or a.metrics[k] == b.metrics[k]
+        for k in a.metrics
+    )
+
+
+def test_seed_changes_jitter_but_not_constant_delay() -> None:
+    jitter = {
+        "forward": {"kind": "jitter", "base": 0.02, "distribution": "uniform", "scale": 0.01},
+        "backward": {"kind": "constant", "delay": 0.02},
+    }
+    a = _run(channel=jitter, scenario={"seed": 1})
+    b = _run(channel=jitter, scenario={"seed": 1})
+    c = _run(channel=jitter, scenario={"seed": 2})
+    np.testing.assert_array_equal(a["channel.fwd_delay"], b["channel.fwd_delay"])
+    assert not np.array_equal(a["channel.fwd_delay"], c["channel.fwd_delay"])
+    assert not np.array_equal(a["slave.q"], c["slave.q"])
+    np.testing.assert_array_equal(a["channel.bwd_delay"], c["channel.bwd_delay"])
