@@ -39,9 +39,10 @@ from .paths import environment_file, models_dir
 Vec3 = tuple[float, float, float]
 Vec2 = tuple[float, float]
 
-# The stiffest contact MuJoCo integrates stably: time constant 2 ms (MuJoCo clamps it to two
-# timesteps when dt > 1 ms), critical damping, impedance 0.99 rising to 0.999 within 1 mm.
-# Measured: 10 N into a 1 kg probe penetrates < 1 um (tests/test_environments.py).
+# A hard contact: time constant 2 ms (MuJoCo raises it to two timesteps when dt > 1 ms),
+# critical damping, impedance 0.99 rising to 0.999 within 1 mm. Measured: 10 N into the 1 kg
+# linear_1dof penetrates 0.03 um (tests/test_environments.py). A higher impedance (0.995, 0.999)
+# left the 1e4 N/m rubber ringing after 3 s and its felt stiffness 11 % off, so 0.99 it is.
 HARD_SOLREF = (0.002, 1.0)
 HARD_SOLIMP = (0.99, 0.999, 0.001, 0.5, 2.0)
 
@@ -632,11 +633,17 @@ class GraspedObjectRuntime:
         self._b = float(config.damping)
         self._c = float(config.stiffness)
         self._vel = np.zeros(6)
+        self._objvel = mujoco.mj_objectVelocity
+        self._objtype = int(mujoco.mjtObj.mjOBJ_BODY)
         self._model: mujoco.MjModel | None = None
         self._xipos: np.ndarray | None = None
         self._xfrc: np.ndarray | None = None
-        self._o = (0.0, 0.0, 0.0)
-        self._r = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+        # base x and y axes in world coordinates (columns 0, 1 of the base's rotation matrix)
+        self._ex = (1.0, 0.0, 0.0)
+        self._ey = (0.0, 1.0, 0.0)
+        # (base x, y of the tool point) - x0 = ex . p + cx, ey . p + cy
+        self._cx = 0.0
+        self._cy = 0.0
         self.x0 = (0.0, 0.0)
         self.force_local = [0.0, 0.0]  # last applied force in the base xy-plane [N]
 
@@ -647,40 +654,45 @@ class GraspedObjectRuntime:
         self._xipos = data.xipos[self.body_id]
         self._xfrc = data.xfrc_applied[self.body_id]
         self._xfrc[:] = 0.0
-        self._o = tuple(float(v) for v in data.site_xpos[self.base_site_id])
-        self._r = tuple(float(v) for v in data.site_xmat[self.base_site_id])
+        o = data.site_xpos[self.base_site_id].tolist()
+        r = data.site_xmat[self.base_site_id].tolist()  # row-major world-from-base
+        self._ex, self._ey = (r[0], r[3], r[6]), (r[1], r[4], r[7])
+        ox = -(r[0] * o[0] + r[3] * o[1] + r[6] * o[2])
+        oy = -(r[1] * o[0] + r[4] * o[1] + r[7] * o[2])
         if self.config.natural_position is None:
-            lx, ly = self._local_xy(self._xipos)
-            self.x0 = (lx, ly)
+            p = self._xipos.tolist()
+            ex, ey = self._ex, self._ey
+            self.x0 = (
+                ex[0] * p[0] + ex[1] * p[1] + ex[2] * p[2] + ox,
+                ey[0] * p[0] + ey[1] * p[1] + ey[2] * p[2] + oy,
+            )
         else:
             self.x0 = (self.config.natural_position[0], self.config.natural_position[1])
+        self._cx, self._cy = ox - self.x0[0], oy - self.x0[1]
         self.force_local[0] = 0.0
         self.force_local[1] = 0.0
 
-    def _local_xy(self, p: np.ndarray) -> tuple[float, float]:
-        r = self._r  # row-major world-from-base rotation; local = R^T (p - o)
-        dx, dy, dz = p[0] - self._o[0], p[1] - self._o[1], p[2] - self._o[2]
-        return (r[0] * dx + r[3] * dy + r[6] * dz, r[1] * dx + r[4] * dy + r[7] * dz)
-
     def apply(self, data: mujoco.MjData) -> None:
-        """Write F = -b_w v - c_w (p - x0) (base xy-plane, rotated to world) into xfrc_applied."""
-        if self._xfrc is None:
+        """Write F = -b_w v - c_w (p - x0) (base xy-plane, rotated to world) into xfrc_applied.
+
+        Python floats only (numpy scalar arithmetic is slower); ~1.5 us a call.
+        """
+        f = self._xfrc
+        if f is None:
             raise ModelError("GraspedObjectRuntime.apply() called before reset()")
-        mujoco.mj_objectVelocity(
-            self._model, data, mujoco.mjtObj.mjOBJ_BODY, self.body_id, self._vel, 0
-        )
-        r, v = self._r, self._vel
-        lx, ly = self._local_xy(self._xipos)
-        vx = r[0] * v[3] + r[3] * v[4] + r[6] * v[5]
-        vy = r[1] * v[3] + r[4] * v[4] + r[7] * v[5]
-        fx = -self._b * vx - self._c * (lx - self.x0[0])
-        fy = -self._b * vy - self._c * (ly - self.x0[1])
+        self._objvel(self._model, data, self._objtype, self.body_id, self._vel, 0)
+        px, py, pz = self._xipos.tolist()
+        _, _, _, vx, vy, vz = self._vel.tolist()  # world-oriented linear velocity at the COM
+        ax, ay, az = self._ex
+        bx, by, bz = self._ey
+        b, c = self._b, self._c
+        fx = -b * (ax * vx + ay * vy + az * vz) - c * (ax * px + ay * py + az * pz + self._cx)
+        fy = -b * (bx * vx + by * vy + bz * vz) - c * (bx * px + by * py + bz * pz + self._cy)
         self.force_local[0] = fx
         self.force_local[1] = fy
-        f = self._xfrc
-        f[0] = r[0] * fx + r[1] * fy
-        f[1] = r[3] * fx + r[4] * fy
-        f[2] = r[6] * fx + r[7] * fy
+        f[0] = ax * fx + bx * fy
+        f[1] = ay * fx + by * fy
+        f[2] = az * fx + bz * fy
 
 
 def build_environment_runtime(

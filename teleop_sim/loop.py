@@ -36,6 +36,7 @@ import mujoco
 import numpy as np
 
 from .channel import Channel, build_channel
+from .channel.line import nominal_delay
 from .controllers import registry
 from .controllers.base import ControllerPair, PairContext, SiteContext
 from .errors import ConfigError, ModelError, ScenarioError, TeleopSimError
@@ -51,15 +52,6 @@ _BAD_WARNINGS = (
     int(mujoco.mjtWarning.mjWARN_BADQVEL),
     int(mujoco.mjtWarning.mjWARN_BADQACC),
 )
-
-
-def nominal_delay(line_config: object) -> float:
-    """Nominal one-way delay of a line config (s): constant delay, or the profile's offset/mean."""
-    for attr in ("delay", "offset", "h", "base", "mean"):
-        value = getattr(line_config, attr, None)
-        if isinstance(value, (int, float)):
-            return float(value)
-    return 0.0
 
 
 def _hand_mass(scenario: Scenario, file: str) -> float:
@@ -124,8 +116,8 @@ class Simulation:
                                dyn(world.master_spec, world.master_info)),
             slave=SiteContext("slave", world.slave, dt, n_ticks,
                               dyn(world.slave_spec, world.slave_info)),
-            T1=nominal_delay(scenario.channel.forward),
-            T2=nominal_delay(scenario.channel.backward),
+            T1=nominal_delay(scenario.channel.forward, dt, scenario.base_dir),
+            T2=nominal_delay(scenario.channel.backward, dt, scenario.base_dir),
         )
         try:
             pair = registry.build(scenario.controller, ctx, file=file)
@@ -326,8 +318,9 @@ class LoopPerception(Perception):
             master_f = np.zeros(mv.n)
         else:
             master_x, master_xd, master_f = np.zeros(2), np.zeros(2), np.zeros(2)
+        slave_dim = mv.n if space == "joint" else 2  # the slave seen in the operator's space
         p = cls(t=0.0, master_x=master_x, master_xd=master_xd, master_f=master_f,
-                slave_x=np.zeros(2) if vision else None)
+                slave_x=np.zeros(slave_dim) if vision else None)
         p.needs_force = needs_force
         if space != "joint":
             p.update_task(mv, sv)

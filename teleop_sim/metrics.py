@@ -57,10 +57,11 @@ def compute_metrics(result: Any, *, controllers: Any, operator: Any) -> dict[str
     if n == 0:
         return out
     dt = float(t[1] - t[0]) if n > 1 else result.scenario.scenario.control_period
-    from .loop import nominal_delay
+    from .channel.line import nominal_delay
 
-    T1 = nominal_delay(result.scenario.channel.forward)
-    T2 = nominal_delay(result.scenario.channel.backward)
+    sc = result.scenario
+    T1 = nominal_delay(sc.channel.forward, dt, sc.base_dir)
+    T2 = nominal_delay(sc.channel.backward, dt, sc.base_dir)
     n1 = round(T1 / dt)
     n2 = round(T2 / dt)
     pos_scale, force_scale = _scales(controllers)

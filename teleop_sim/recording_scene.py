@@ -259,8 +259,9 @@ def log_forces(rec: rr.RecordingStream, geometry: dict[str, np.ndarray], every: 
     """
     scale = force_scale(*forces.values())
     g = len(geometry["t"])
-    for (kind, f), side in zip(forces.items(), ("master", "slave"), strict=True):
-        if g == 0 or side not in tips:
+    for kind, side in (("operator", "master"), ("environment", "slave")):
+        f = forces.get(kind)
+        if f is None or g == 0 or side not in tips:
             continue
         sampled = np.zeros((g, 3))
         sub = f[::every][:g]

@@ -571,6 +571,29 @@ def test_module_docstring_example_is_a_valid_channel_table() -> None:
 
     import teleop_sim.channel as channel
 
-    data = tomllib.loads(_indented_block_after(channel.__doc__, "Example::"))
+    data = tomllib.loads(_indented_block_after(channel.__doc__, "Example (TOML 1.0"))
     cfg = ChannelConfig.model_validate(data["channel"])
     assert cfg.timing == "packet" and cfg.backward.loss is not None
+
+
+@pytest.mark.parametrize(
+    ("spec", "expected"),
+    [
+        ({"kind": "constant", "delay": 0.05}, 0.05),
+        ({"kind": "function", "offset": 0.6, "amplitude": 0.5, "angular_frequency": 0.3}, 0.6),
+        ({"kind": "bounded_random", "h": 0.25, "kappa": 0.2, "d": 0.45}, 0.25),
+        ({"kind": "jitter", "base": 0.01, "distribution": "uniform", "scale": 0.004}, 0.012),
+        ({"kind": "jitter", "base": 0.01, "distribution": "exponential", "scale": 0.004}, 0.014),
+        (
+            {"kind": "trace", "file": "udp_trace.csv"},
+            (0.012 + 0.014 + 0.011 + 0.0135 + 0.02 + 0.0125) / 6,
+        ),
+        ({"kind": "buffered", "size": 4}, 0.0015),  # waits 3, 2, 1, 0 ticks: mean 1.5 ms
+        ({"kind": "buffered", "size": 4, "release": "fifo", "latency": 0.002}, 0.005),
+    ],
+)
+def test_nominal_delay(spec: dict, expected: float) -> None:
+    from teleop_sim.channel import nominal_delay
+
+    # Sums of a few decimal fractions: equal to rounding (1e-15 s).
+    assert nominal_delay(LINE.validate_python(spec), DT, DATA) == pytest.approx(expected, abs=1e-15)

@@ -522,7 +522,7 @@ def test_docstring_examples_are_valid_operator_tables() -> None:
 
     shape = tomllib.loads(_indented_block_after(operator.__doc__, "TOML shape::"))
     Operator(OperatorConfig.model_validate(shape["operator"]), dim=1, dt=DT, n_ticks=10)
-    example = tomllib.loads(_indented_block_after(task.__doc__, "hypothetical gains"))
+    example = tomllib.loads(_indented_block_after(task.__doc__, "hole is at smaller x)::"))
     cfg = OperatorConfig.model_validate({"space": "task", **example["operator"]})
     op = Operator(cfg, dim=2, dt=DT, n_ticks=10)
     assert op.phase_names == ["reach_wall", "trace_wall", "insert", "done"]

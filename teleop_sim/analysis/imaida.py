@@ -67,6 +67,7 @@ def imaida_pd(
     T: float | None = None,
     T1: float | None = None,
     T2: float | None = None,
+    n: float = 1.0,
     label: str = "",
 ) -> LinearTeleoperator:
     """Two-port of Imaida's PD teleoperator (eq. 21; Type A eq. 12 when D2 = 0).
@@ -77,6 +78,10 @@ def imaida_pd(
         D1 or D1_m, D1_s: grounded damping [N·s/m] (default 0).
         D2 or D2_m, D2_s: relative damping [N·s/m] (default 0 = Type A).
         T (both ways) or T1 (master → slave), T2 (slave → master): delays [s] (>= 0, default 0).
+        n: position scale of Appendix A (ideal x_s = x_m/n; default 1): the master servoes to
+            n·x_s, the slave to x_m/n, so z12 gains a factor n and z21 a factor 1/n. With
+            K_m = (k/n) K_s (eq. 38) this is their eq. (39). The force scale k enters only
+            through such per-side gains.
     """
     mm, ms = v.positive("m_m", m_m, "kg"), v.positive("m_s", m_s, "kg")
     bm, bs = v.nonneg("b_m", b_m, "N·s/m"), v.nonneg("b_s", b_s, "N·s/m")
@@ -85,6 +90,7 @@ def imaida_pd(
         v.nonneg(name, val, "N/m")
     D1m, D1s = _side("D1", D1, D1_m, D1_s, 0.0)
     D2m, D2s = _side("D2", D2, D2_m, D2_s, 0.0)
+    nn = v.positive("n", n)
     if T is not None:
         if T1 is not None or T2 is not None:
             raise ConfigError("give either T (both directions) or T1/T2, not both")
@@ -94,14 +100,14 @@ def imaida_pd(
         t2 = v.nonneg("T2", 0.0 if T2 is None else T2, "s")
     params = {
         "m_m": mm, "m_s": ms, "b_m": bm, "b_s": bs, "K_m": Km, "K_s": Ks,
-        "D1_m": D1m, "D1_s": D1s, "D2_m": D2m, "D2_s": D2s, "T1": t1, "T2": t2,
+        "D1_m": D1m, "D1_s": D1s, "D2_m": D2m, "D2_s": D2s, "T1": t1, "T2": t2, "n": nn,
     }
 
     def kernel(s: np.ndarray) -> np.ndarray:
         Z = np.empty((s.size, 2, 2), dtype=complex)
         Z[:, 0, 0] = mm * s + bm + D1m + D2m + Km / s
-        Z[:, 0, 1] = (Km / s + D2m) * np.exp(-s * t2)
-        Z[:, 1, 0] = (Ks / s + D2s) * np.exp(-s * t1)
+        Z[:, 0, 1] = nn * (Km / s + D2m) * np.exp(-s * t2)
+        Z[:, 1, 0] = (Ks / s + D2s) * np.exp(-s * t1) / nn
         Z[:, 1, 1] = ms * s + bs + D1s + D2s + Ks / s
         return impedance_kernel(Z)
 
@@ -122,10 +128,11 @@ def imaida_pd(
 
 
 def imaida_is_symmetric(model: LinearTeleoperator) -> bool:
-    """True if K_m = K_s, D1_m = D1_s, D2_m = D2_s, b_m = b_s, T1 = T2 (Imaida's (17), (22)-(24))."""
+    """True if K_m = K_s, D1_m = D1_s, D2_m = D2_s, b_m = b_s, T1 = T2, n = 1 (Imaida's (17),
+    (22)-(24))."""
     p = model.params
     return (
-        model.family == "imaida_pd"
+        model.family == "imaida_pd" and p["n"] == 1.0
         and p["K_m"] == p["K_s"] and p["D1_m"] == p["D1_s"] and p["D2_m"] == p["D2_s"]
         and p["b_m"] == p["b_s"] and p["T1"] == p["T2"]
     )
@@ -137,7 +144,8 @@ def imaida_h11_dc(model: LinearTeleoperator) -> float:
         h11(0) = D1_m + b_m + (K_m/K_s)(D1_s + b_s) + K_m (T1 + T2)
 
     Table 2 prints the first term as D1_m only; expanding (27) to first order in s also gives
-    b_m (their tables use b = 0, so the two agree on the paper's numbers). D2 drops out.
+    b_m (their tables use b = 0, so the two agree on the paper's numbers). D2 drops out, and
+    so does the position scale n (z12 z21 does not depend on it).
     """
     p = model.params
     if p["K_s"] == 0.0:
@@ -151,21 +159,22 @@ def imaida_hybrid_limits(model: LinearTeleoperator) -> dict[str, float]:
 
     Keys: ``h11``, ``h12``, ``h21`` (values), ``h22_slope`` (|h22| ≈ slope·ω, phase +π/2),
     ``g11_slope``, ``g12``, ``g21``, ``g22`` — with the b terms that Table 2 omits restored
-    (see :func:`imaida_h11_dc`). Ideal values: H = [[0, 1], [−1, 0]], G = [[0, −1], [1, 0]].
+    (see :func:`imaida_h11_dc`). Ideal values: H = [[0, 1], [−1, 0]], G = [[0, −1], [1, 0]]
+    (with scales n, k: H = [[0, k], [−1/n, 0]], eq. 37; here h12 carries n K_m/K_s).
     """
     p = model.params
     Km, Ks = p["K_m"], p["K_s"]
     if Km == 0.0 or Ks == 0.0:
         raise ConfigError("the ω→0 limits of Table 2 need K_m > 0 and K_s > 0")
-    rtt = p["T1"] + p["T2"]
+    rtt, nn = p["T1"] + p["T2"], p["n"]
     return {
         "h11": imaida_h11_dc(model),
-        "h12": Km / Ks,
-        "h21": -1.0,
+        "h12": nn * Km / Ks,
+        "h21": -1.0 / nn,
         "h22_slope": 1.0 / Ks,
         "g11_slope": 1.0 / Km,
-        "g12": -1.0,
-        "g21": Ks / Km,
+        "g12": -nn,
+        "g21": Ks / (nn * Km),
         "g22": p["D1_s"] + p["b_s"] + Ks / Km * (p["D1_m"] + p["b_m"]) + Ks * rtt,
     }
 
@@ -181,7 +190,9 @@ def imaida_condition_15(
     """
     wg = v.grid(w)
     rtt = v.nonneg("T1", T1, "s") + v.nonneg("T2", T2, "s")
-    lhs = (v.real("D1_m", D1_m) + v.nonneg("b_m", b_m)) * (v.real("D1_s", D1_s) + v.nonneg("b_s", b_s))
+    lhs = (v.real("D1_m", D1_m) + v.nonneg("b_m", b_m)) * (
+        v.real("D1_s", D1_s) + v.nonneg("b_s", b_s)
+    )
     return lhs - v.real("K_m", K_m) * v.real("K_s", K_s) / wg**2 * np.sin(wg * rtt / 2.0) ** 2
 
 
@@ -194,7 +205,9 @@ def imaida_condition_16(
         (D1_m + b_m)(D1_s + b_s) − K_m K_s (T1 + T2)²/4 >= 0   (and (13), (14)).
     """
     rtt = v.nonneg("T1", T1, "s") + v.nonneg("T2", T2, "s")
-    lhs = (v.real("D1_m", D1_m) + v.nonneg("b_m", b_m)) * (v.real("D1_s", D1_s) + v.nonneg("b_s", b_s))
+    lhs = (v.real("D1_m", D1_m) + v.nonneg("b_m", b_m)) * (
+        v.real("D1_s", D1_s) + v.nonneg("b_s", b_s)
+    )
     return lhs - v.real("K_m", K_m) * v.real("K_s", K_s) * rtt**2 / 4.0
 
 

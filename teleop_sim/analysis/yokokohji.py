@@ -7,10 +7,11 @@ General control form (their eqs. 5-6), 16 gains::
     τ_s = (K_spm + K'_spm d/dt + K''_spm d²/dt²) x_m + K_sfm f_m
           − (K_sps + K'_sps d/dt + K''_sps d²/dt²) x_s − K_sfs f_s
 
-Python names: ``K_mpm`` (position), ``Kd_mpm`` (= K'_mpm, velocity), ``Kdd_mpm`` (= K''_mpm,
-acceleration), ``K_mfm`` (force), likewise for ``mps``, ``mfs``, ``spm``, ``sfm``, ``sps``,
-``sfs``. In the s-domain (eqs. 12-13) P_m = K''_mpm s + K'_mpm + K_mpm/s, Q_m = K_mfm,
-R_m (mps), S_m = K_mfs, and P_s, Q_s, R_s, S_s for the slave. Eliminating τ from (10)-(13)::
+Python names (also the TOML keys of ``kind = "yokokohji"``, scheme ``general``): ``K_mpm``
+(position), ``Kv_mpm`` (= K'_mpm, velocity), ``Ka_mpm`` (= K''_mpm, acceleration), ``K_mfm``
+(force), likewise for ``mps``, ``mfs``, ``spm``, ``sfm``, ``sps``, ``sfs``. In the s-domain
+(eqs. 12-13) P_m = K''_mpm s + K'_mpm + K_mpm/s, Q_m = K_mfm, R_m (mps), S_m = K_mfs, and
+P_s, Q_s, R_s, S_s for the slave. Eliminating τ from (10)-(13)::
 
     [Z_m − P_m    −R_m      ] [I_m ]   [1 + Q_m   −S_m      ] [V_m]
     [−P_s        −(Z_s + R_s)] [−I_s] = [Q_s       −(1 + S_s)] [V_s]        (14)
@@ -35,7 +36,7 @@ from .model import LinearTeleoperator
 _BLOCKS = ("mpm", "mps", "spm", "sps")
 _FORCES = ("mfm", "mfs", "sfm", "sfs")
 GAIN_NAMES: tuple[str, ...] = tuple(
-    f"{p}_{b}" for b in _BLOCKS for p in ("K", "Kd", "Kdd")
+    f"{p}_{b}" for b in _BLOCKS for p in ("K", "Kv", "Ka")
 ) + tuple(f"K_{f}" for f in _FORCES)
 PRESETS: tuple[str, ...] = (
     "position_servo", "force_reflection", "force_reflecting_servo",
@@ -85,7 +86,7 @@ def yokokohji(
 
 def _pqrs(g: Mapping[str, float], s: np.ndarray, t1: float, t2: float) -> dict[str, np.ndarray]:
     def poly(block: str) -> np.ndarray:
-        return g[f"Kdd_{block}"] * s + g[f"Kd_{block}"] + g[f"K_{block}"] / s
+        return g[f"Ka_{block}"] * s + g[f"Kv_{block}"] + g[f"K_{block}"] / s
 
     e1, e2 = np.exp(-s * t1), np.exp(-s * t2)
     one = np.ones_like(s)
@@ -110,14 +111,15 @@ def _hybrid_poles(g: Mapping[str, float], mm: float, bm: float, ms: float, bs: f
     roots = np.roots(c[::-1])
     scale = max(1.0, float(np.max(np.abs(roots))))
     ok = bool(np.all(roots.real < -1e-9 * scale))
-    return ok, "poles of h11, h22 = zeros of s·N22 " + ("(all in LHP)" if ok else "(not all in LHP)")
+    where = "all in LHP" if ok else "not all in LHP"
+    return ok, f"poles of h11, h22 = zeros of s·N22 ({where})"
 
 
 def _s_n22_poly(g: Mapping[str, float], ms: float, bs: float) -> np.ndarray:
     """s·N22 = (1 + Q_m)(s Z_s + s R_s) − Q_s s R_m, ascending coefficients (no delay)."""
     s_zs = np.array([0.0, bs, ms])
-    s_rs = np.array([g["K_sps"], g["Kd_sps"], g["Kdd_sps"]])
-    s_rm = np.array([g["K_mps"], g["Kd_mps"], g["Kdd_mps"]])
+    s_rs = np.array([g["K_sps"], g["Kv_sps"], g["Ka_sps"]])
+    s_rm = np.array([g["K_mps"], g["Kv_mps"], g["Ka_mps"]])
     return (1.0 + g["K_mfm"]) * (s_zs + s_rs) - g["K_sfm"] * s_rm
 
 
@@ -203,9 +205,9 @@ def yokokohji_preset(name: str, **kw: float | str) -> dict[str, float]:
         kp, kv = v.real("kp", kw.get("kp", 400.0)), v.real("kv", kw.get("kv", 50.0))
         rel = v.one_of("velocity", kw.get("velocity", "relative"), ("relative", "local"))
         rel_kv = kv if rel == "relative" else 0.0
-        slave = {"K_spm": kp, "K_sps": kp, "Kd_spm": rel_kv, "Kd_sps": kv}
+        slave = {"K_spm": kp, "K_sps": kp, "Kv_spm": rel_kv, "Kv_sps": kv}
         if name == "position_servo":
-            return {"K_mpm": -kp, "K_mps": -kp, "Kd_mpm": -kv, "Kd_mps": -rel_kv, **slave}
+            return {"K_mpm": -kp, "K_mps": -kp, "Kv_mpm": -kv, "Kv_mps": -rel_kv, **slave}
         if name == "force_reflection":
             return {"K_mfs": v.real("kf", kw.get("kf", 1.0)), **slave}
         return {"K_mfm": v.real("kfm", kw.get("kfm", 2.5)),
@@ -227,14 +229,14 @@ def yokokohji_preset(name: str, **kw: float | str) -> dict[str, float]:
     # x_ms = (x_m + x_s)/2 splits every x_ms term half to the x_m gains, half to the x_s gains.
     am, as_ = (1.0 + kmf) / 4.0, (1.0 + ksf) / 4.0
     return {
-        "Kdd_mpm": mm / 2 - am * mh, "Kd_mpm": -mm * k1 / 2 + bm - am * bh,
+        "Ka_mpm": mm / 2 - am * mh, "Kv_mpm": -mm * k1 / 2 + bm - am * bh,
         "K_mpm": -mm * k2 / 2 - am * ch,
-        "Kdd_mps": -mm / 2 + am * mh, "Kd_mps": -mm * k1 / 2 + am * bh,
+        "Ka_mps": -mm / 2 + am * mh, "Kv_mps": -mm * k1 / 2 + am * bh,
         "K_mps": -mm * k2 / 2 + am * ch,
         "K_mfm": (kmf - 1) / 2 + lam * mm / 4, "K_mfs": (kmf + 1) / 2 - lam * mm / 4,
-        "Kdd_spm": ms / 2 - as_ * mh, "Kd_spm": ms * k1 / 2 - as_ * bh,
+        "Ka_spm": ms / 2 - as_ * mh, "Kv_spm": ms * k1 / 2 - as_ * bh,
         "K_spm": ms * k2 / 2 - as_ * ch,
-        "Kdd_sps": -ms / 2 + as_ * mh, "Kd_sps": ms * k1 / 2 - bs + as_ * bh,
+        "Ka_sps": -ms / 2 + as_ * mh, "Kv_sps": ms * k1 / 2 - bs + as_ * bh,
         "K_sps": ms * k2 / 2 + as_ * ch,
         "K_sfm": (ksf + 1) / 2 - lam * ms / 4, "K_sfs": (ksf - 1) / 2 + lam * ms / 4,
     }
@@ -270,7 +272,7 @@ def yokokohji_characteristic_polynomial(
     P = np.polynomial.polynomial
 
     def sp(block: str) -> np.ndarray:
-        return np.array([g[f"K_{block}"], g[f"Kd_{block}"], g[f"Kdd_{block}"]])
+        return np.array([g[f"K_{block}"], g[f"Kv_{block}"], g[f"Ka_{block}"]])
 
     s_zm, s_zs = np.array([0.0, p["b_m"], p["m_m"]]), np.array([0.0, p["b_s"], p["m_s"]])
     qm, qs, sm, ss = g["K_mfm"], g["K_sfm"], g["K_mfs"], g["K_sfs"]

@@ -43,17 +43,22 @@ Delay profiles (``kind``; every line may add ``loss = {...}``)
 Loss (``loss = { kind = ... }``): ``bernoulli`` (i.i.d. with probability ``p``) or
 ``gilbert_elliott`` (two-state Markov chain, bursty). Seeded.
 
-Example::
+Example (TOML 1.0 inline tables must fit on one line; use a sub-table for long ones)::
 
     [channel]
     timing = "packet"
     forward = { kind = "constant", delay = 0.05 }
-    backward = { kind = "function", offset = 0.6, amplitude = 0.5, angular_frequency = 0.3,
-                 loss = { kind = "bernoulli", p = 0.1 } }
-    # { kind = "bounded_random", h = 0.25, kappa = 0.2, d = 0.45 }
-    # { kind = "jitter", base = 0.02, distribution = "exponential", scale = 0.005 }
-    # { kind = "trace", file = "traces/udp.csv", beyond = "repeat" }
-    # { kind = "buffered", size = 100, release = "block", latency = 0.001 }
+    # forward = { kind = "bounded_random", h = 0.25, kappa = 0.2, d = 0.45 }
+    # forward = { kind = "jitter", base = 0.02, distribution = "exponential", scale = 0.005 }
+    # forward = { kind = "trace", file = "traces/udp.csv", beyond = "repeat" }
+    # forward = { kind = "buffered", size = 100, release = "block", latency = 0.001 }
+
+    [channel.backward]
+    kind = "function"
+    offset = 0.6
+    amplitude = 0.5
+    angular_frequency = 0.3
+    loss = { kind = "bernoulli", p = 0.1 }
     # loss = { kind = "gilbert_elliott", p = 0.01, r = 0.25 }   # mean burst 1/r = 4 packets
 
 Cost per tick does not depend on the delay: delays, losses and the index of the held packet
@@ -63,7 +68,7 @@ row and ``receive`` copies one row only when the held packet changes.
 
 from __future__ import annotations
 
-from .line import Channel, ChannelConfig, DelayLine, build_channel
+from .line import Channel, ChannelConfig, DelayLine, build_channel, nominal_delay
 from .loss import BernoulliLoss, GilbertElliottLoss, LossConfig, draw_losses
 from .profiles import (
     BoundedRandomDelay,
@@ -92,6 +97,7 @@ __all__ = [
     "TraceDelay",
     "build_channel",
     "draw_losses",
+    "nominal_delay",
     "read_numeric_csv",
     "resolve_data_file",
 ]

@@ -25,12 +25,17 @@ from ..errors import ConfigError
 from .loss import draw_losses
 from .profiles import (
     TICK_TOL,
+    BoundedRandomDelay,
     BufferedDelay,
     ConstantDelay,
+    FunctionDelay,
+    JitterDelay,
     LineConfig,
+    TraceDelay,
     buffered_schedule,
     make_sampler,
 )
+from .tables import read_numeric_csv, resolve_data_file
 
 Timing = Literal["packet", "theory"]
 
@@ -62,6 +67,32 @@ class ChannelConfig(ConfigModel):
                         "needs timing = 'packet', found 'theory'"
                     )
         return self
+
+
+def nominal_delay(config: LineConfig, dt: float, base_dir: Path | None = None) -> float:
+    """Nominal one-way delay (s) of a line config, for controllers that take T1 / T2.
+
+    constant: delay; function: offset; bounded_random: h; jitter: base + E[J] (normal: base,
+    ignoring the clip at 0); trace: the mean of the trace rows (scaled, offset); buffered:
+    the mean wait in the buffer plus latency, block (N-1)/2·dt, fifo (N-1)·dt.
+    """
+    if isinstance(config, ConstantDelay):
+        return config.delay
+    if isinstance(config, FunctionDelay):
+        return config.offset
+    if isinstance(config, BoundedRandomDelay):
+        return config.h
+    if isinstance(config, JitterDelay):
+        mean = {"uniform": 0.5 * config.scale, "exponential": config.scale, "normal": 0.0}
+        value = config.base + mean[config.distribution]
+        return value if config.max_delay is None else min(value, config.max_delay)
+    if isinstance(config, TraceDelay):
+        what = f"trace delay '{config.file}'"
+        table = read_numeric_csv(resolve_data_file(config.file, base_dir, what=what), what=what)
+        return config.scale * float(np.mean(table[:, 1])) + config.offset
+    assert isinstance(config, BufferedDelay)
+    waits = 0.5 * (config.size - 1) if config.release == "block" else config.size - 1.0
+    return waits * dt + config.latency
 
 
 class DelayLine:

@@ -177,6 +177,10 @@ class BufferedDelay(_Line):
     Release happens in the send step of tick r, after that tick's receive, so packets are seen
     at tick r + max(1, ceil(latency/dt)). With N = 1 both are a plain ``latency`` delay.
     Packet timing only.
+
+    ``block`` is the literal reading of the paper ("sent to their intended destination only when
+    the buffer is full"); ``fifo`` is the reading that yields the constant delay T1, T2 their
+    analysis assumes. The paper does not say which its software did.
     """
 
     kind: Literal["buffered"] = "buffered"

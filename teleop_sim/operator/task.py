@@ -14,7 +14,7 @@ phase entry. This is how Imaida & Senda Sec. 5 describe the operator: "push the 
 trace the wall toward -x, and insert the peg": press with a force on one axis while moving on
 the other.
 
-A phase ends when any of its ``until`` guards fires: ``signal`` (``t``: time since the start,
+A phase ends when any of its ``until`` guards fires: ``signal`` (``t``: k·dt, time since the start,
 ``phase_t``: time in this phase, ``master.x``, ``master.xd``, ``master.f``: force felt at the
 master hand, ``slave.x``: only with ``vision = true``), ``component`` (index, or ``"norm"``),
 ``op`` (``>``, ``>=``, ``<``, ``<=``), ``value`` (SI units of the signal) and an optional
