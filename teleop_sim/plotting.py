@@ -278,7 +278,9 @@ def figure_tip_trajectory(run: RunData) -> Figure:
     t = run.t
     step = marker_step(float(t[-1] - t[0]) if len(t) else 0.0)
     idx = marker_indices(t, step)
-    for side, label in (("master", "master tip"), ("slave", "slave tip")):
+    # label offsets (points) differ per side so the two numbers of one instant do not overlap
+    for side, label, offset in (("master", "master tip", (4, 4)),
+                                ("slave", "slave tip", (4, -10))):
         x = run.col(f"{side}.x")
         style = _STYLE[side]
         ax.plot(x[:, 0], x[:, 1], label=label, **style)
@@ -286,7 +288,7 @@ def figure_tip_trajectory(run: RunData) -> Figure:
                 markeredgecolor=style["color"], markersize=6, linestyle="none")
         for i in idx:
             ax.annotate(f"{t[i]:g}", (x[i, 0], x[i, 1]), textcoords="offset points",
-                        xytext=(4, 4), fontsize=7, color=style["color"])
+                        xytext=offset, fontsize=7, color=style["color"])
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m), arm base frame")
     ax.set_ylabel("y (m), arm base frame")

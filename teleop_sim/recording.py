@@ -61,7 +61,8 @@ CONNECT_TIMEOUT_S = 2.0  # reachability probe of a viewer; a local one answers i
 FLUSH_TIMEOUT_S = 60.0  # a 20 s run is ~20 MB; a local viewer ingests it in well under this
 CONTACT_MIN_FORCE = 0.01  # N: |slave.f| below this is never a contact (sensor noise ~1e-12 N)
 CONTACT_REL_THRESHOLD = 0.02  # contact begins above 2 % of the run's peak |slave.f| ...
-CONTACT_HYSTERESIS = 0.5  # ... and ends below half of that threshold
+CONTACT_HYSTERESIS = 0.5  # ... and ends below half of that threshold ...
+CONTACT_RELEASE_S = 0.1  # ... for 0.1 s (chosen: a bouncing hard contact stays one contact)
 MAX_CONTACT_EVENTS = 200  # chattering contacts: the series keep everything, the log the first
 
 GROUPS = ("positions", "velocities", "forces", "torques", "channel", "controller", "other")
@@ -167,22 +168,33 @@ def _joint_names(result: Any) -> dict[str, list[str]]:
 # ---------------------------------------------------------------------------------------------
 # events
 def contact_events(t: np.ndarray, f: np.ndarray, *, threshold: float | None = None,
+                   release: float = CONTACT_RELEASE_S,
                    max_events: int = MAX_CONTACT_EVENTS) -> list[dict]:
     """Contact begins/ends of the slave tip, from the interaction force ``slave.f`` (N, 2).
 
-    A contact begins at the first tick with |f| > θ and ends at the first later tick with
-    |f| < h·θ (hysteresis h = 0.5, so sensor ripple at the threshold does not chatter);
+    A contact begins at the first tick with |f| > θ and ends at the first later tick from which
+    |f| stays below h·θ (h = 0.5) for ``release`` seconds (default 0.1 s), so sensor
+    ripple at the threshold and a chattering hard contact give one contact, not hundreds;
     θ = max(0.01 N, 2 % of the run's peak |f|) unless given. Returns event dicts
     {"t", "event", "detail"} like :attr:`Result.events`.
     """
-    mag = np.linalg.norm(np.nan_to_num(np.asarray(f, dtype=float).reshape(len(t), -1)), axis=1)
-    if len(mag) == 0:
+    n = len(t)
+    mag = np.linalg.norm(np.nan_to_num(np.asarray(f, dtype=float).reshape(n, -1)), axis=1)
+    if n == 0:
         return []
     peak = float(mag.max())
     theta = threshold if threshold is not None else max(CONTACT_MIN_FORCE,
                                                         CONTACT_REL_THRESHOLD * peak)
+    low = CONTACT_HYSTERESIS * theta
     above = np.flatnonzero(mag > theta)
-    below = np.flatnonzero(mag < CONTACT_HYSTERESIS * theta)
+    # runs of consecutive ticks below the release level; one lasting `release` s is a release
+    below = np.concatenate(([0], (mag < low).astype(np.int8), [0]))
+    edges = np.flatnonzero(np.diff(below))
+    run_start, run_stop = edges[0::2], edges[1::2]
+    dt = float(t[1] - t[0]) if n > 1 else 1.0
+    need = max(1, round(release / dt))
+    ok = (run_stop - run_start) >= need
+    releases = run_start[ok]
     events: list[dict] = []
     k = 0
     while len(events) < max_events:
@@ -192,13 +204,12 @@ def contact_events(t: np.ndarray, f: np.ndarray, *, threshold: float | None = No
         start = int(above[i])
         events.append({"t": float(t[start]), "event": "contact begins",
                        "detail": f"|slave.f| = {mag[start]:.3g} N > {theta:.3g} N"})
-        j = np.searchsorted(below, start)
-        if j == len(below):
+        j = np.searchsorted(releases, start)
+        if j == len(releases):
             break
-        end = int(below[j])
-        low = CONTACT_HYSTERESIS * theta
+        end = int(releases[j])
         events.append({"t": float(t[end]), "event": "contact ends",
-                       "detail": f"|slave.f| = {mag[end]:.3g} N < {low:.3g} N"})
+                       "detail": f"|slave.f| < {low:.3g} N for {release:g} s"})
         k = end
     return events
 
@@ -387,7 +398,7 @@ def record_result(result: Any, out_dir: str | Path, *, mode: str = "save",
                                  f"{host}:{port}); start one with `rerun` or use --rerun save")
         rec.connect_grpc(target, default_blueprint=blueprint)
     else:
-        target = spawn_viewer()
+        target = spawn_viewer(rec)
         rec.connect_grpc(target, default_blueprint=blueprint)
     try:
         log_result(rec, result)
@@ -470,8 +481,13 @@ def has_display() -> bool:
     return any(os.environ.get(v) for v in ("DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET"))
 
 
-def spawn_viewer(port: int = DEFAULT_PORT) -> str:
-    """Start (or reuse) a local viewer listening on ``port``; returns its gRPC URL."""
+def spawn_viewer(rec: rr.RecordingStream, port: int | None = None) -> str:
+    """Start (or reuse) a local viewer listening on ``port``; returns its gRPC URL.
+
+    ``rec`` is only used for Rerun's "is logging enabled" check (it refuses to spawn for a
+    disabled recording); the caller connects it afterwards.
+    """
+    port = DEFAULT_PORT if port is None else port
     url = f"rerun+http://127.0.0.1:{port}/proxy"
     if port_open("127.0.0.1", port):
         return url  # a viewer already runs there (rerun's spawn would reuse it as well)
@@ -484,7 +500,8 @@ def spawn_viewer(port: int = DEFAULT_PORT) -> str:
         raise RecordingError("cannot spawn the Rerun viewer: no `rerun` executable on PATH and "
                              "none in the rerun-sdk wheel; install rerun-sdk or use --rerun save")
     try:
-        rr.spawn(port=port, connect=False, executable_path=exe, hide_welcome_screen=True)
+        rr.spawn(port=port, connect=False, executable_path=exe, hide_welcome_screen=True,
+                 recording=rec)
     except RuntimeError as exc:
         raise RecordingError(f"cannot spawn the Rerun viewer ({exe}): {exc}") from exc
     if not port_open("127.0.0.1", port):

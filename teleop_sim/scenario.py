@@ -24,7 +24,6 @@ import difflib
 import math
 import tomllib
 import types
-import typing
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union, get_args, get_origin
@@ -110,6 +109,38 @@ class OutputConfig(ConfigModel):
     rerun_geometry_rate: float = Field(60.0, gt=0, description="3D scene log rate, Hz")
 
 
+class ImpedanceSpec(ConfigModel):
+    """Z(s) = m s + b + k/s (N·s/m; rotary ports kg·m², N·m·s/rad, N·m/rad)."""
+
+    m: float = Field(0.0, ge=0, description="mass, kg")
+    b: float = Field(0.0, ge=0, description="damping, N·s/m")
+    k: float = Field(0.0, ge=0, description="stiffness, N/m")
+
+
+class AnalysisConfig(ConfigModel):
+    """``[analysis]``: inputs of ``teleop-sim analyze`` that the simulation does not need.
+
+    Defaults are each family's paper values (Cho & Park's Z_h bounds, Yokokohji's ω_max, T).
+    """
+
+    Zh_min: ImpedanceSpec | None = Field(None, description="Cho & Park Z_h,min")
+    Zh_max: ImpedanceSpec | None = Field(None, description="Cho & Park Z_h,max")
+    Ze_max: ImpedanceSpec | Literal["rigid"] | None = Field(None, description="Z_e,max")
+    h_max: float | None = Field(None, gt=0, description="Delgado μ-test delay bound, s")
+    d: float | None = Field(None, ge=0, lt=1, description="Delgado μ-test delay-rate bound")
+    w_max_J: float | None = Field(None, gt=0, description="Yokokohji J_p/J_f ω_max, rad/s")
+    T_J: float | None = Field(None, gt=0, description="Yokokohji J_p/J_f lag T, s")
+
+    def kwargs(self) -> dict[str, Any]:
+        """Keyword arguments for :func:`teleop_sim.analysis.analyze_scenario`."""
+        from .analysis import Impedance
+
+        out: dict[str, Any] = {}
+        for key, value in self.model_dump(exclude_none=True).items():
+            out[key] = Impedance(**value) if isinstance(value, dict) else value
+        return out
+
+
 class Scenario(ConfigModel):
     """A whole validated scenario. ``path`` is the file it came from (None if built in code)."""
 
@@ -121,6 +152,7 @@ class Scenario(ConfigModel):
     controller: dict[str, Any]
     limits: LimitsConfig = Field(default_factory=LimitsConfig)
     output: OutputConfig = Field(default_factory=OutputConfig)
+    analysis: AnalysisConfig = Field(default_factory=AnalysisConfig)
     expect: dict[str, Any] = Field(default_factory=dict)
 
     path: Path | None = Field(None, exclude=True)
@@ -297,8 +329,9 @@ def format_validation_error(exc: ValidationError, data: dict[str, Any], file: st
             bad = str(loc[-1])
             close = difflib.get_close_matches(bad, allowed, n=1)
             hint = f"; did you mean '{close[0]}'?" if close else ""
-            lines.append(f"{file}: unknown key '{key}'{hint} (expected one of: "
-                         f"{', '.join(allowed)})")
+            expected = (f"expected one of: {', '.join(allowed)}" if allowed
+                        else "this table takes no keys")
+            lines.append(f"{file}: unknown key '{key}'{hint} ({expected})")
         elif etype == "missing":
             lines.append(f"{file}: key '{key}' is missing (required)")
         elif etype == "union_tag_invalid":
@@ -447,12 +480,10 @@ def _key(k: str) -> str:
 
 
 __all__ = [
-    "Literal",
     "Scenario",
     "apply_overrides",
     "dump_toml",
     "load_scenario",
     "parse_override",
     "scenario_from_dict",
-    "typing",
 ]

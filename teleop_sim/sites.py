@@ -197,6 +197,7 @@ def _add_hand_or_tool(spec: mujoco.MjSpec, prefix: str, name: str, mass: float,
     if mass > 0:
         body.mass = mass
         body.inertia = [1e-6, 1e-6, 1e-6]
+        body.ipos = [0.0, 0.0, 0.0]  # MjsBody's unset ipos compiles to pos: COM off the tip
         body.explicitinertial = True
     site_name = prefix + name + "_site"
     body.add_site(name=site_name, size=[0.004, 0, 0])

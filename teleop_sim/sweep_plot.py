@@ -119,7 +119,9 @@ def plot_heatmap(result: SweepResult, path: str | Path, metric: str | None = Non
     ax0, ax1 = result.axes
     x, xlabels = _axis(ax0.values)
     y, ylabels = _axis(ax1.values)
-    fig, ax = plt.subplots(figsize=(7.0, 5.4), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(7.0, 6.0))
+    fig.subplots_adjust(left=0.11, right=0.97 if metric in (None, VERDICT) else 0.84,
+                        top=0.93, bottom=0.24)
     name = metric or VERDICT
     if name == VERDICT:
         z = verdict_grid(result)
@@ -136,7 +138,7 @@ def plot_heatmap(result: SweepResult, path: str | Path, metric: str | None = Non
         z = result.value_grid(column)
         mesh = ax.pcolormesh(_edges(x), _edges(y), np.ma.masked_invalid(z.T), cmap="viridis",
                              edgecolors="white", linewidth=0.3)
-        fig.colorbar(mesh, ax=ax, label=name)
+        fig.colorbar(mesh, ax=ax, label=name, fraction=0.05, pad=0.02)
         handles = []
         title = f"{result.scenario}: {name}"
     keys = {ax0.key, ax1.key}
@@ -154,9 +156,10 @@ def plot_heatmap(result: SweepResult, path: str | Path, metric: str | None = Non
         handles.append(line)
         ax.set_xlim(_edges(x)[0], _edges(x)[-1])
         ax.set_ylim(_edges(y)[0], _edges(y)[-1])
-        fig.text(0.01, 0.005, "(24) is sufficient for any passive operator and environment; "
-                 "with this particular termination\nthe simulation may stay stable below the "
-                 "curve (above it, every run must be stable).", fontsize=7.5, va="bottom")
+        fig.text(0.02, 0.015, "(24) is sufficient for stability with any passive operator and "
+                 "environment: above the curve every run\nmust be stable. With this particular "
+                 "termination the simulation may also stay stable below it.", fontsize=8,
+                 va="bottom")
     if xlabels is not None:
         ax.set_xticks(x, xlabels)
     if ylabels is not None:
@@ -165,7 +168,8 @@ def plot_heatmap(result: SweepResult, path: str | Path, metric: str | None = Non
     ax.set_ylabel(ax1.key)
     ax.set_title(title, fontsize=9)
     if handles:
-        ax.legend(handles=handles, fontsize=7.5, loc="upper right", framealpha=0.85)
+        fig.legend(handles=handles, fontsize=8, loc="lower center", ncol=2 if len(handles) > 3
+                   else 1, bbox_to_anchor=(0.5, 0.06), frameon=False)
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=120)

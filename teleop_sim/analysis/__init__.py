@@ -67,6 +67,7 @@ from .maneuverability import (
     W_MAX_DEFAULT,
     maneuverability_indices,
     terminated_responses,
+    transparency_deviation,
 )
 from .model import FAMILIES, LinearTeleoperator
 from .report import analyze_linear, analyze_scenario, format_report
@@ -160,6 +161,7 @@ __all__ = [
     "plot_maneuverability",
     "scattering_singular_values",
     "terminated_responses",
+    "transparency_deviation",
     "write_figures",
     "write_scenario_figures",
     "yokokohji",

@@ -151,8 +151,9 @@ def figure_cho_fstar(
 
 
 def plot_cho_fstar(models: Sequence[LinearTeleoperator], path: str | Path, Zh_min: Impedance,
-                   Zh_max: Impedance, Ze_max: Termination) -> Path:
-    return _save(figure_cho_fstar(models, Zh_min, Zh_max, Ze_max), path)
+                   Zh_max: Impedance, Ze_max: Termination,
+                   w: np.ndarray | None = None) -> Path:
+    return _save(figure_cho_fstar(models, Zh_min, Zh_max, Ze_max, w), path)
 
 
 def figure_maneuverability(
@@ -244,6 +245,7 @@ def write_figures(
     h_max: float | None = None,
     d: float | None = None,
     gamma_map_size: int = 4,
+    w: np.ndarray | None = None,
 ) -> list[Path]:
     """Write every figure that applies to ``model`` (and ``compare``) into ``out_dir``.
 
@@ -251,7 +253,8 @@ def write_figures(
     ``fstar.png`` for ``cho_park`` (default: Cho & Park's bounds) or when Zh_max is given;
     ``maneuverability.png`` when ``operator`` is given (``yokokohji``: Sec. IV-B operator);
     ``delgado_mu.png`` and ``delgado_gamma_min.png`` (``gamma_map_size``² cells, 0 = skip) for
-    ``delgado_4c``. Returns the written paths.
+    ``delgado_4c``. ``w``: grid [rad/s] of the Bode and f* plots (default: per figure).
+    Returns the written paths.
     """
     from .report import CHO_ZE_MAX, CHO_ZH_MAX, CHO_ZH_MIN, YOKOKOHJI_OPERATOR
 
@@ -259,7 +262,7 @@ def write_figures(
     models = [model, *compare]
     paths: list[Path] = []
     try:
-        paths.append(plot_bode_hg(models, out / "bode_hg.png"))
+        paths.append(plot_bode_hg(models, out / "bode_hg.png", w))
     except ConfigError:
         pass
     if model.family == "imaida_pd" and imaida_is_symmetric(model):
@@ -270,7 +273,7 @@ def write_figures(
         Zh_min, Zh_max, Ze_max = CHO_ZH_MIN, CHO_ZH_MAX, Ze_max or CHO_ZE_MAX
     if Zh_max is not None:
         paths.append(plot_cho_fstar(models, out / "fstar.png", Zh_min or Impedance(), Zh_max,
-                                    Ze_max or "rigid"))
+                                    Ze_max or "rigid", w))
     if operator is None and model.family == "yokokohji":
         operator = YOKOKOHJI_OPERATOR
     if operator is not None:
@@ -278,7 +281,7 @@ def write_figures(
                                           loads or {"free": "free", "rigid": "rigid"}))
     if model.family == "delgado_4c":
         cases = [(h_max, d)] if h_max is not None and d is not None else []
-        cases += [(0.5, 0.45), (0.5, 0.1), (0.05, 0.45)]
+        cases = list(dict.fromkeys([*cases, (0.5, 0.45), (0.5, 0.1), (0.05, 0.45)]))
         paths.append(plot_delgado_mu(model, out / "delgado_mu.png", cases))
         p = model.params
         if gamma_map_size > 0 and "gamma" in p:

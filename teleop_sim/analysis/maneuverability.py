@@ -1,4 +1,9 @@
-"""Terminated responses and Yokokohji's maneuverability indices J_p, J_f (eqs. 38-47).
+"""Transparency and maneuverability: H/G against their ideal values, terminated responses and
+Yokokohji's maneuverability indices J_p, J_f (eqs. 38-47).
+
+:func:`transparency_deviation` gives |h_ij − ideal| and |g_ij − ideal| (Imaida Sec. 2.4,
+Table 1; ideal H = [[0, k], [−1/n, 0]], G = [[0, −n], [1/k, 0]] with position scale n and force
+scale k, their eqs. 26, 32 and 37).
 
 The two-port is closed by the operator at port 1 (τ_op − f_m = Z_G ẋ_m, Yokokohji eq. 4 with
 Z_G of eq. 22) and by the object at port 2 (f_s = Z_L ẋ_s, eq. 3 with Z_L of eq. 21).
@@ -15,6 +20,10 @@ Indices (eqs. 42-43)::
 Yokokohji Sec. IV-B uses ω_max = 100 Hz and 1/T = 50 Hz; these are read as angular
 frequencies ω_max = 2π·100 rad/s and 1/T = 2π·50 rad/s (T = 3.18 ms), which satisfies their
 requirement T ω_max > 1 (= 2).
+
+Without operator stiffness (c_op = 0) and with a free slave, a steady push leaves a constant
+position error, so |G_mp − G_sp| ~ 1/ω and J_p diverges logarithmically at ω → 0; the integral
+then depends (weakly) on the lower end of the grid, 1e-7 ω_max.
 """
 
 from __future__ import annotations
@@ -33,6 +42,26 @@ Load = Impedance | Literal["free", "rigid"]
 
 W_MAX_DEFAULT = 2.0 * math.pi * 100.0  # Yokokohji Sec. IV-B: 100 Hz [rad/s]
 T_LAG_DEFAULT = 1.0 / (2.0 * math.pi * 50.0)  # 1/T = 50 Hz [s]
+
+
+def transparency_deviation(
+    two_port: TwoPort, n: float = 1.0, k: float = 1.0
+) -> dict[str, np.ndarray]:
+    """|p_ij − p_ij,ideal| for p = h and g, keys ``h11`` ... ``g22``, each ``(N,)``.
+
+    Elements of a matrix that does not exist at some ω are NaN there.
+    """
+    nn, kk = v.positive("n", n), v.positive("k", k)
+    ideal = {"h": np.array([[0.0, kk], [-1.0 / nn, 0.0]]),
+             "g": np.array([[0.0, -nn], [1.0 / kk, 0.0]])}
+    out: dict[str, np.ndarray] = {}
+    for name, mat in (("h", two_port.hybrid(strict=False)),
+                      ("g", two_port.inverse_hybrid(strict=False))):
+        dev = np.abs(mat - ideal[name])
+        for i in range(2):
+            for j in range(2):
+                out[f"{name}{i + 1}{j + 1}"] = dev[:, i, j]
+    return out
 
 
 def terminated_responses(two_port: TwoPort, Z_G: Impedance, Z_L: Load) -> dict[str, np.ndarray]:

@@ -21,7 +21,9 @@ mu_bound             Delgado Γ (20) for (h_max, d), with ``mu_passes``, ``mu_c`
 gamma_min            Delgado smallest γ passing the μ-test for (h_max, d) (γ-4C models)
 Jp, Jf               Yokokohji (42)-(43) for the given operator and environment; also
                      ``Jp_free``, ``Jf_free``, ``Jp_rigid``, ``Jf_rigid`` (Z_L = 0, ∞)
-closed_loop_stable   roots of Yokokohji (48) for those terminations (``yokokohji``, no delay)
+closed_loop_stable   roots of Yokokohji (48) for those terminations (``yokokohji``, no delay),
+                     with ``closed_loop_max_real`` [1/s]
+ill_posed            Delgado: Δ_Λ lost its s⁴ term (γ = 1); no poles or μ-test then
 ===================  ==========================================================================
 """
 

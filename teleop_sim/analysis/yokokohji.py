@@ -129,7 +129,7 @@ def yokokohji_network(model: LinearTeleoperator, w: np.ndarray) -> dict[str, np.
         raise ConfigError(f"expected a yokokohji model, got family '{model.family}'")
     p = model.params
     s = 1j * v.grid(w)
-    P = _pqrs(p, s, p["T1"], p["T2"])
+    P = _pqrs(p, s, model.T1, model.T2)
     zm, zs = p["m_m"] * s + p["b_m"], p["m_s"] * s + p["b_s"]
     Pm, Qm, Rm, Sm = P["P_m"], P["Q_m"], P["R_m"], P["S_m"]
     Ps, Qs, Rs, Ss = P["P_s"], P["Q_s"], P["R_s"], P["S_s"]

@@ -46,6 +46,7 @@ import mujoco
 import numpy as np
 from pydantic import Field
 
+from ..analysis.cho_park import TABLE2_COMMON, TABLE2_STABLE, TABLE2_UNSTABLE, cho_park
 from ..analysis.model import LinearTeleoperator
 from ..config import ConfigModel
 from ..errors import ConfigError
@@ -87,14 +88,18 @@ class ChoParkParams(ConfigModel):
         None, description="slave plant m_s, b_s used in eq. 7; default: the arm's own model")
 
 
-#: Table 2 of Cho & Park (scale factors, master impedance, the two slave sets), as TOML values.
+def _imp(d: dict[str, float], side: str) -> dict[str, float]:
+    return {"mass": d[f"mbar_{side}"], "damping": d[f"bbar_{side}"],
+            "stiffness": d[f"kbar_{side}"]}
+
+
+#: Cho & Park Table 2 as ``[controller]`` tables (from :mod:`teleop_sim.analysis.cho_park`):
+#: ``TABLE2["stable"]`` / ``TABLE2["unstable"]`` with kind, k_p, k_f and both impedances.
 TABLE2 = {
-    "k_p": 0.1,
-    "k_f": 0.05,
-    "master_impedance": {"mass": 0.02, "damping": 0.05, "stiffness": 0.04},
-    "slave_stable": {"mass": 0.09, "damping": 5.50, "stiffness": 45.0},
-    "slave_unstable": {"mass": 0.09, "damping": 3.73, "stiffness": 80.0},
-    "T_max": 1.5,
+    name: {"kind": "impedance_loopback", "k_p": TABLE2_COMMON["k_p"],
+           "k_f": TABLE2_COMMON["k_f"], "master_impedance": _imp(TABLE2_COMMON, "m"),
+           "slave_impedance": _imp(slave, "s")}
+    for name, slave in (("stable", TABLE2_STABLE), ("unstable", TABLE2_UNSTABLE))
 }
 
 
@@ -120,24 +125,30 @@ def identify_plant(ctx: SiteContext) -> PlantModel:
     return PlantModel(mass=mass, damping=damping)
 
 
-class _JointForce:
-    """Generalized force Jᵀ f of a 1-DOF arm's tip-force sensor (N or N·m), cheap per tick.
+class JointForce:
+    """``sign`` × Jᵀ f of a 1-DOF arm's tip-force sensor (N or N·m) as a float, cheap per tick.
 
     For a slide joint J is constant, so the map is precomputed; for a hinge it is recomputed.
+    Also used by :mod:`.four_channel`.
     """
 
     def __init__(self, view, sign: float) -> None:
         self.view = view
         self.sign = sign
         self.slide = view.joint_types[0] == int(mujoco.mjtJoint.mjJNT_SLIDE)
-        self.col = view.tip_jacobian()[:, 0].copy() * sign
+        # slide arm: the Jacobian and the sensor site's orientation are constant, so
+        # sign·Jᵀ R f_local = g · f_local with g precomputed (3 float products per tick)
+        col = view.tip_jacobian()[:, 0] * sign
+        rot = view.data.site_xmat[view.sensor_site].reshape(3, 3)
+        self.g = [float(x) for x in rot.T @ col]
+        self.sensordata = view.data.sensordata
+        self.adr = view.force_adr
 
     def __call__(self) -> float:
-        f = self.view.force_world()
         if self.slide:
-            c = self.col
-            return float(c[0] * f[0] + c[1] * f[1] + c[2] * f[2])
-        return self.sign * float(self.view.generalized(f)[0])
+            s, a, g = self.sensordata, self.adr, self.g
+            return g[0] * float(s[a]) + g[1] * float(s[a + 1]) + g[2] * float(s[a + 2])
+        return self.sign * float(self.view.generalized(self.view.force_world())[0])
 
 
 class ChoParkMaster(SiteController):
@@ -153,7 +164,7 @@ class ChoParkMaster(SiteController):
         self.c_fe = r * params.k_f
         self.c_x = r * imp.stiffness
         # operator force on the master = −(force the master exerts on the hand)
-        self.f_h = _JointForce(self.view, -1.0)
+        self.f_h = JointForce(self.view, -1.0)
         self._in_fe = peer["f_e"].start
         self._o = [layout[n].start for n in ("x", "xd", "f_h", "f_e_echo")]
         self.traces["f_h"] = np.zeros(ctx.n_ticks)
@@ -196,7 +207,7 @@ class ChoParkSlave(SiteController):
         self.c_xm = ms * kp * (si.stiffness / si.mass - mi.stiffness / mi.mass)
         self.c_fe = 1.0 - r
         self.c_fedd = ms / mi.mass * kp * kf
-        self.f_e = _JointForce(self.view, 1.0)
+        self.f_e = JointForce(self.view, 1.0)
         self._i = [peer[n].start for n in ("x", "xd", "f_h", "f_e_echo")]
         self._o = [layout[n].start for n in ("x", "xd", "f_e")]
         self.traces["f_e_dd"] = np.zeros(ctx.n_ticks)
@@ -255,44 +266,57 @@ def build_cho_park(params: ChoParkParams, ctx: PairContext) -> ControllerPair:
 
 
 def two_port(params: ChoParkParams, plant: Plant1DOF | None = None, T1: float = 0.0,
-             T2: float = 0.0) -> LinearTeleoperator:
+             T2: float = 0.0, *, use_analysis: bool = True) -> LinearTeleoperator:
     """The two-port of controllers (5), (7) on the real plant ``plant`` with delays T1, T2 (s).
 
-    Port convention of :mod:`teleop_sim.analysis.twoport`: [I1, I2, V1, V2] = [ẋ_m, −ẋ_s, f_h,
-    f_e] (Cho & Park's f_e is already the force on the environment). Kernel rows: eq. (1) with
-    u_m of (5), and eq. (2) with u_s of (7), using e1 = e^{−sT1}, e2 = e^{−sT2}::
+    Delegates to :func:`teleop_sim.analysis.cho_park.cho_park` (port convention [I1, I2, V1,
+    V2] = [ẋ_m, −ẋ_s, f_h, f_e]; Cho & Park's f_e is already the force on the environment).
+    The controller's plant models (``plant_master``/``plant_slave``, default: the real plant)
+    are the model values inside (5) and (7); when they equal ``plant`` this is the paper's
+    hybrid matrix (9): h11 = m̄_m s + b̄_m + k̄_m/s, h12 = k_f e^{−sT2}, h21 = −k_p e^{−sT1},
+    h22 = s/(m̄_s s² + b̄_s s + k̄_s). Without ``plant`` the model cancels exactly (eq. 9).
+
+    ``use_analysis = False`` builds this module's own kernel instead (an independent
+    derivation, kept so that the two can be checked against each other), with m', b' the real
+    plant, m, b the controller's model, e1 = e^{−sT1}, e2 = e^{−sT2}::
 
         (m'_m s + b'_m − b_m + r_m b̄_m + r_m k̄_m/s) I1 − r_m V1 + r_m k_f e2 V2 = 0
         (−m'_s s − b'_s + b_s − r_s b̄_s − r_s k̄_s/s) I2
             − m_s k_p e1 [(b̄_s/m̄_s − b̄_m/m̄_m) + (k̄_s/m̄_s − k̄_m/m̄_m)/s] I1
             − (m_s/m̄_m) k_p e1 V1 + (r_s + (m_s/m̄_m) k_p k_f e1 e2) V2 = 0
-
-    (m', b' the real plant, m, b the controller's model). When they agree this is the paper's
-    hybrid matrix (9): h11 = m̄_m s + b̄_m + k̄_m/s, h12 = k_f e^{−sT2}, h21 = −k_p e^{−sT1},
-    h22 = s/(m̄_s s² + b̄_s s + k̄_s). ``plant`` defaults to the controller's plant models (then
-    required in ``params``, or any values: they cancel).
     """
     mi, si = params.master_impedance, params.slave_impedance
-    cm = params.plant_master
-    cs = params.plant_slave
-    if plant is None:
-        plant = Plant1DOF(cm.mass if cm else 1.0, cm.damping if cm else 0.0,
-                          cs.mass if cs else 1.0, cs.damping if cs else 0.0)
-    cm = cm or PlantModel(mass=plant.master_mass, damping=plant.master_damping)
-    cs = cs or PlantModel(mass=plant.slave_mass, damping=plant.slave_damping)
+    if use_analysis:
+        kw: dict[str, float] = {}
+        if plant is not None:
+            cm = params.plant_master or PlantModel(mass=plant.master_mass,
+                                                   damping=plant.master_damping)
+            cs = params.plant_slave or PlantModel(mass=plant.slave_mass,
+                                                  damping=plant.slave_damping)
+            kw = dict(m_m=plant.master_mass, b_m=plant.master_damping, m_s=plant.slave_mass,
+                      b_s=plant.slave_damping, m_m_model=cm.mass, b_m_model=cm.damping,
+                      m_s_model=cs.mass, b_s_model=cs.damping)
+        return cho_park(mbar_m=mi.mass, bbar_m=mi.damping, kbar_m=mi.stiffness,
+                        mbar_s=si.mass, bbar_s=si.damping, kbar_s=si.stiffness,
+                        k_p=params.k_p, k_f=params.k_f, T1=T1, T2=T2, **kw)
     if T1 < 0 or T2 < 0:
         raise ConfigError(f"delays T1 = {T1}, T2 = {T2} s; expected values >= 0")
+    real = plant or Plant1DOF(1.0, 0.0, 1.0, 0.0)
+    cm = params.plant_master or PlantModel(mass=real.master_mass, damping=real.master_damping)
+    cs = params.plant_slave or PlantModel(mass=real.slave_mass, damping=real.slave_damping)
+    if plant is None:  # exact model: the real plant is the controller's model
+        real = Plant1DOF(cm.mass, cm.damping, cs.mass, cs.damping)
     kp, kf = params.k_p, params.k_f
     rm, rs = cm.mass / mi.mass, cs.mass / si.mass
 
     def kernel(s: np.ndarray) -> np.ndarray:
         e1, e2 = np.exp(-s * T1), np.exp(-s * T2)
         ker = np.zeros((s.size, 2, 4), dtype=complex)
-        ker[:, 0, 0] = (plant.master_mass * s + plant.master_damping - cm.damping
+        ker[:, 0, 0] = (real.master_mass * s + real.master_damping - cm.damping
                         + rm * mi.damping + rm * mi.stiffness / s)
         ker[:, 0, 2] = -rm
         ker[:, 0, 3] = rm * kf * e2
-        ker[:, 1, 1] = (-plant.slave_mass * s - plant.slave_damping + cs.damping
+        ker[:, 1, 1] = (-real.slave_mass * s - real.slave_damping + cs.damping
                         - rs * si.damping - rs * si.stiffness / s)
         ker[:, 1, 0] = -cs.mass * kp * e1 * (
             (si.damping / si.mass - mi.damping / mi.mass)
@@ -301,31 +325,10 @@ def two_port(params: ChoParkParams, plant: Plant1DOF | None = None, T1: float = 
         ker[:, 1, 3] = rs + cs.mass / mi.mass * kp * kf * e1 * e2
         return ker
 
-    values = dict(k_p=kp, k_f=kf, m_m_bar=mi.mass, b_m_bar=mi.damping, k_m_bar=mi.stiffness,
-                  m_s_bar=si.mass, b_s_bar=si.damping, k_s_bar=si.stiffness,
-                  m_m=plant.master_mass, b_m=plant.master_damping, m_s=plant.slave_mass,
-                  b_s=plant.slave_damping)
-    return LinearTeleoperator(
-        family="cho_park", params=values, kernel_fn=kernel, T1=T1, T2=T2,
-        hybrid_poles_ok=None,
-        hybrid_poles_note="not decided here (h11 has a pole at s = 0 with residue k̄_m >= 0; "
-        "h22 is stable for positive slave impedance)",
-        label="Cho & Park impedance loop-back",
-    )
-
-
-def hybrid_matrix(params: ChoParkParams, T1: float = 0.0, T2: float = 0.0):
-    """Eq. (9) directly: a callable s (N,) complex -> (N, 2, 2) hybrid matrix [f_h, −ẋ_s] =
-    H [ẋ_m, f_e] (exact model cancellation)."""
-    mi, si = params.master_impedance, params.slave_impedance
-
-    def h(s: np.ndarray) -> np.ndarray:
-        s = np.atleast_1d(np.asarray(s, dtype=complex))
-        out = np.zeros((s.size, 2, 2), dtype=complex)
-        out[:, 0, 0] = mi.mass * s + mi.damping + mi.stiffness / s
-        out[:, 0, 1] = params.k_f * np.exp(-s * T2)
-        out[:, 1, 0] = -params.k_p * np.exp(-s * T1)
-        out[:, 1, 1] = s / (si.mass * s**2 + si.damping * s + si.stiffness)
-        return out
-
-    return h
+    values = dict(k_p=kp, k_f=kf, mbar_m=mi.mass, bbar_m=mi.damping, kbar_m=mi.stiffness,
+                  mbar_s=si.mass, bbar_s=si.damping, kbar_s=si.stiffness, T1=T1, T2=T2,
+                  m_m=real.master_mass, b_m=real.master_damping, m_s=real.slave_mass,
+                  b_s=real.slave_damping, m_m_model=cm.mass, b_m_model=cm.damping,
+                  m_s_model=cs.mass, b_s_model=cs.damping)
+    return LinearTeleoperator(family="cho_park", params=values, kernel_fn=kernel, T1=T1, T2=T2,
+                              label="Cho & Park (controller module's kernel)")

@@ -58,6 +58,7 @@ from ..analysis.model import LinearTeleoperator
 from ..config import ConfigModel
 from ..errors import ConfigError
 from .base import ControllerPair, Layout, PairContext, SiteContext, SiteController
+from .cho_park import JointForce
 from .registry import register
 
 Preset = Literal["PE", "FP", "PF", "3C-i", "3C-ii", "gamma-4C", "custom"]
@@ -181,13 +182,17 @@ class _Side(SiteController):
         self._out = (layout["x"], layout["xd"], layout["f"])
         self.scalar = self.n == 1
         self.f_ext = np.zeros(self.n)
+        # the paper's f_h / f_e both push *on* the arm: minus the force the arm exerts
+        self._f1 = JointForce(self.view, -1.0) if self.scalar else None
         shape = (ctx.n_ticks,) if self.scalar else (ctx.n_ticks, self.n)
         self.traces["f_ext"] = np.zeros(shape)
         self.traces["tau_cmd"] = np.zeros(shape)
 
     def _external(self) -> np.ndarray:
-        # the paper's f_h / f_e both push *on* the arm: minus the force the arm exerts
-        self.f_ext[:] = self.view.generalized(-self.view.force_world())
+        if self._f1 is not None:
+            self.f_ext[0] = self._f1()
+        else:
+            self.f_ext[:] = self.view.generalized(-self.view.force_world())
         return self.f_ext
 
     def _command(self, x, v, f_ext, xr, vr, fr):
@@ -208,14 +213,13 @@ class _Side(SiteController):
 
     def step(self, k: int, t: float, inbox: np.ndarray) -> None:
         q, qd = self.view.q, self.view.qd
-        f_ext = self._external()
         ix, iv, if_ = self._in
         ox, ov, of = self._out
         out = self.outbox
         if self.scalar:
             x = float(q[0])
             v = float(qd[0])
-            fe = float(f_ext[0])
+            fe = self._f1()  # type: ignore[misc]
             u = (self.lp * x + self.lv * v + self.rp * float(inbox[ix.start])
                  + self.rv * float(inbox[iv.start]) + self.cf * float(inbox[if_.start])
                  + self.cx * fe)
@@ -226,6 +230,7 @@ class _Side(SiteController):
             self.traces["f_ext"][k] = fe
             self.traces["tau_cmd"][k] = u
             return
+        f_ext = self._external()
         u = self._command(q, qd, f_ext, inbox[ix], inbox[iv], inbox[if_])
         if self.dz:
             self.tau[:] = np.where(u > 0, u + self.d_pos, np.where(u < 0, u - self.d_neg, 0.0))
@@ -265,14 +270,15 @@ class Plant:
     B_s: float | None = None
 
 
-def two_port(params: FourChannelParams, plant: Plant, T1: float = 0.0,
-             T2: float = 0.0) -> LinearTeleoperator:
+def two_port(params: FourChannelParams, plant: Plant, T1: float = 0.0, T2: float = 0.0,
+             *, use_analysis: bool = True) -> LinearTeleoperator:
     """The 4C two-port with exact delays e^{−sT1}, e^{−sT2} (T in s).
 
     Port convention of :mod:`teleop_sim.analysis.twoport`: [I1, I2, V1, V2] = [ẋ_m, −ẋ_s, f_h,
     −f_e] (V2 is the force on the environment, minus Delgado's f_e). With static constants and
-    ``exchange = "plant"`` this is :func:`teleop_sim.analysis.delgado.delgado_4c`; otherwise the
-    kernel is built here from (5)-(6) with C(s) = kp + kv s::
+    ``exchange = "plant"`` this is :func:`teleop_sim.analysis.delgado.delgado_4c` (unless
+    ``use_analysis`` is False); otherwise the kernel is built here from (5)-(6) with
+    C(s) = kp + kv s::
 
         plant:    (P_m + C_m) X_m + (C_4 + C_2 P_s) e2 X_s = (1 + C_6) F_h
                   (P_s + C_s) X_s − (C_1 + C_3 P_m) e1 X_m = (1 + C_5) F_e
@@ -282,7 +288,7 @@ def two_port(params: FourChannelParams, plant: Plant, T1: float = 0.0,
     g = params.gains
     ms = plant.M_m if plant.M_s is None else plant.M_s
     bs = plant.B_m if plant.B_s is None else plant.B_s
-    if params.is_static and params.exchange == "plant":
+    if use_analysis and params.is_static and params.exchange == "plant":
         const = {name: kp for name, (kp, _) in g.items()}
         return delgado_4c(**const, M_m=plant.M_m, B_m=plant.B_m, M_s=ms, B_s=bs, T1=T1, T2=T2,
                           gamma=params.gamma, scheme=params.preset)

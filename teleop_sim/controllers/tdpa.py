@@ -37,13 +37,42 @@ from __future__ import annotations
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, PrivateAttr, ValidationError, model_validator
+from pydantic import Field, PrivateAttr, ValidationError, field_validator, model_validator
 
 from ..config import ConfigModel
 from .base import ControllerPair, Layout, PairContext, SiteController
 from .registry import family, register
 
 ENERGY = "tdpa_E_in"
+
+
+def _inner_model(inner: dict[str, Any]) -> Any:
+    """The wrapped family's validated params; ValueError naming inner.<key> otherwise."""
+    kind = inner.get("kind")
+    if kind is None:
+        raise ValueError("inner needs a 'kind' (the wrapped controller family)")
+    if kind == "tdpa":
+        raise ValueError("inner.kind = 'tdpa': TDPA cannot wrap itself")
+    fam = family(kind)  # ValueError listing the known kinds
+    rest = {k: v for k, v in inner.items() if k != "kind"}
+    try:
+        return fam.params.model_validate(rest)
+    except ValidationError as exc:
+        lines = []
+        for err in exc.errors():
+            loc = ".".join(str(p) for p in err.get("loc", ()))
+            msg = err.get("msg", "").removeprefix("Value error, ")
+            etype = err.get("type")
+            if etype == "extra_forbidden":
+                lines.append(f"unknown key 'inner.{loc}' for kind '{kind}' (expected one of: "
+                             f"{', '.join(sorted(fam.params.model_fields))})")
+            elif etype == "missing":
+                lines.append(f"key 'inner.{loc}' is missing (required by kind '{kind}')")
+            elif loc:
+                lines.append(f"key 'inner.{loc}': found {err.get('input')!r}; expected: {msg}")
+            else:
+                lines.append(f"{kind}: {msg}")
+        raise ValueError("; ".join(lines)) from None
 
 
 class TDPAParams(ConfigModel):
@@ -60,31 +89,15 @@ class TDPAParams(ConfigModel):
 
     _inner_params: Any = PrivateAttr(default=None)
 
+    @field_validator("inner")
+    @classmethod
+    def _check_inner(cls, inner: dict[str, Any]) -> dict[str, Any]:
+        _inner_model(inner)
+        return inner
+
     @model_validator(mode="after")
-    def _validate_inner(self) -> TDPAParams:
-        kind = self.inner.get("kind")
-        if kind is None:
-            raise ValueError("inner needs a 'kind' (the wrapped controller family)")
-        if kind == "tdpa":
-            raise ValueError("inner.kind = 'tdpa': TDPA cannot wrap itself")
-        fam = family(kind)  # ValueError listing the known kinds
-        rest = {k: v for k, v in self.inner.items() if k != "kind"}
-        try:
-            self._inner_params = fam.params.model_validate(rest)
-        except ValidationError as exc:
-            lines = []
-            for err in exc.errors():
-                loc = ".".join(str(p) for p in err.get("loc", ()))
-                key = f"inner.{loc}" if loc else "inner"
-                msg = err.get("msg", "").removeprefix("Value error, ")
-                if err.get("type") == "extra_forbidden":
-                    lines.append(f"unknown key '{key}' for kind '{kind}' (expected one of: "
-                                 f"{', '.join(sorted(fam.params.model_fields))})")
-                elif err.get("type") == "missing":
-                    lines.append(f"key '{key}' is missing (required by kind '{kind}')")
-                else:
-                    lines.append(f"key '{key}': found {err.get('input')!r}; expected: {msg}")
-            raise ValueError("; ".join(lines)) from None
+    def _keep_inner(self) -> TDPAParams:
+        self._inner_params = _inner_model(self.inner)
         return self
 
     @property

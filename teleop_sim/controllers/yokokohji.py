@@ -224,17 +224,23 @@ class GeneralScheme(_Scheme):
         return GainSet(**{f.name: getattr(self, f.name) for f in fields(GainSet)})
 
 
+_DAMPING = ("velocity term: 'grounded' −B ẋ (the gains as printed in Sec. IV-B) or "
+            "'relative' B (ẋ_peer − ẋ)")
+
+
 class SymmetricPositionServo(_Scheme):
     """Sec. IV-B 1): K_mpm = K_mps = −K, K'_mpm = −B, K_spm = K_sps = K, K'_sps = B, i.e.
-    τ_m = K(x_s − x_m) − B ẋ_m, τ_s = K(x_m − x_s) − B ẋ_s."""
+    τ_m = K(x_s − x_m) − B ẋ_m, τ_s = K(x_m − x_s) − B ẋ_s (``relative``: B(ẋ_s − ẋ_m) ...)."""
 
     kind: Literal["symmetric_position_servo"] = "symmetric_position_servo"
     K: float = Field(400.0, ge=0, description="position gain K, N/m (paper: 400)")
-    B: float = Field(50.0, ge=0, description="grounded velocity gain B, N·s/m (paper: 50)")
+    B: float = Field(50.0, ge=0, description="velocity gain B, N·s/m (paper: 50)")
+    damping: Literal["grounded", "relative"] = Field("grounded", description=_DAMPING)
 
     def gains(self, model: ArmModel) -> GainSet:
-        return GainSet(K_mpm=-self.K, K_mps=-self.K, Kv_mpm=-self.B,
-                       K_spm=self.K, K_sps=self.K, Kv_sps=self.B)
+        rel = self.B if self.damping == "relative" else 0.0
+        return GainSet(K_mpm=-self.K, K_mps=-self.K, Kv_mpm=-self.B, Kv_mps=-rel,
+                       K_spm=self.K, K_sps=self.K, Kv_sps=self.B, Kv_spm=rel)
 
 
 class ForceReflection(_Scheme):
@@ -242,11 +248,13 @@ class ForceReflection(_Scheme):
 
     kind: Literal["force_reflection"] = "force_reflection"
     K: float = Field(400.0, ge=0, description="slave position gain, N/m (paper: 400)")
-    B: float = Field(50.0, ge=0, description="slave grounded velocity gain, N·s/m (paper: 50)")
+    B: float = Field(50.0, ge=0, description="slave velocity gain, N·s/m (paper: 50)")
     K_mfs: float = Field(1.0, ge=0, description="reflected-force gain (paper: 1.0)")
+    damping: Literal["grounded", "relative"] = Field("grounded", description=_DAMPING)
 
     def gains(self, model: ArmModel) -> GainSet:
-        return GainSet(K_mfs=self.K_mfs, K_spm=self.K, K_sps=self.K, Kv_sps=self.B)
+        return GainSet(K_mfs=self.K_mfs, K_spm=self.K, K_sps=self.K, Kv_sps=self.B,
+                       Kv_spm=self.B if self.damping == "relative" else 0.0)
 
 
 class ForceReflectingServo(_Scheme):
@@ -255,6 +263,8 @@ class ForceReflectingServo(_Scheme):
     The OCR'd "K_sps = K_spm − 400" reads K_sps = K_spm = 400 (Sec. VI-D case 1). K_mfm = 2.5,
     K_mfs = 3.5 is Sec. VII-C's τ_m = −f_s − K_f (f_s − f_m) with K_f = 2.5. ``damping =
     "relative"`` gives Sec. VII-C's slave law K_v (ẋ_m − ẋ_s) instead of the grounded −B ẋ_s.
+    Fig. 8 case 1 supports the grounded reading of Sec. IV-B: max |τ_m| = 18.6 N (grounded)
+    against the caption's 18.78 N; the relative one gives 14.1 N.
     """
 
     kind: Literal["force_reflecting_servo"] = "force_reflecting_servo"
@@ -262,8 +272,7 @@ class ForceReflectingServo(_Scheme):
     B: float = Field(50.0, ge=0, description="slave velocity gain, N·s/m (paper: 50)")
     K_mfm: float = Field(2.5, description="master-force gain (paper: 2.5)")
     K_mfs: float = Field(3.5, description="slave-force gain (paper: 3.5)")
-    damping: Literal["grounded", "relative"] = Field(
-        "grounded", description="slave velocity term: −B ẋ_s (IV-B) or B (ẋ_m − ẋ_s) (VII-C)")
+    damping: Literal["grounded", "relative"] = Field("grounded", description=_DAMPING)
 
     def gains(self, model: ArmModel) -> GainSet:
         return GainSet(K_mfm=self.K_mfm, K_mfs=self.K_mfs, K_spm=self.K, K_sps=self.K,
@@ -393,7 +402,8 @@ def resolve_model(params: YokokohjiParams, plant: ArmModel) -> ArmModel:
     )
 
 
-def kernel(gains: GainSet, plant: ArmModel, T1: float, T2: float) -> KernelFn:
+def kernel(gains: GainSet, plant: ArmModel, T1: float, T2: float,
+           cutoff: float | None = None) -> KernelFn:
     """Kernel function s (N,) → (N, 2, 4) of (14) with delays, ``M @ [I1, I2, V1, V2] = 0``.
 
     Port convention of :mod:`teleop_sim.analysis.twoport`: I1 = ẋ_m, I2 = −ẋ_s, V1 = f_m,
@@ -402,11 +412,21 @@ def kernel(gains: GainSet, plant: ArmModel, T1: float, T2: float) -> KernelFn:
 
         (Z_m − P_m) I1 − R_m e2 I2 − (1 + Q_m) V1 + S_m e2 V2 = 0
         −P_s e1 I1 − (Z_s + R_s) I2 − Q_s e1 V1 + (1 + S_s) V2 = 0
+
+    ``cutoff`` (Hz): the accelerations are low-passed, F(s) = ω_c/(s + ω_c) on every K'' term
+    (the continuous equivalent of the ``filtered`` source; its half-sample backward difference
+    is neglected).
     """
 
     def fn(s: np.ndarray) -> np.ndarray:
         s = np.asarray(s, dtype=complex).reshape(-1)
         g = gains.pqrs(s)
+        if cutoff is not None:
+            wc = 2.0 * math.pi * cutoff
+            lag = wc / (s + wc) - 1.0  # K'' s F(s) = K'' s + K'' s (F(s) - 1)
+            for key, ka in (("P_m", gains.Ka_mpm), ("R_m", gains.Ka_mps),
+                            ("P_s", gains.Ka_spm), ("R_s", gains.Ka_sps)):
+                g[key] = g[key] + ka * s * lag
         e1 = np.exp(-s * T1)
         e2 = np.exp(-s * T2)
         zm = plant.m_m * s + plant.b_m
@@ -433,15 +453,27 @@ def two_port(params: YokokohjiParams | Mapping, plant: ArmModel | Mapping, T1: f
     with m_m, b_m, m_s, b_s (kg, N·s/m). Returns a
     :class:`teleop_sim.analysis.model.LinearTeleoperator` (``.impedance(w)``, ``.hybrid(w)``,
     ``.two_port(w)`` with exact delays); the model-based schemes use ``params.model`` where given,
-    else the plant's own values (an exact model).
+    else the plant's own values (an exact model). Exact accelerations delegate to
+    :func:`teleop_sim.analysis.yokokohji.yokokohji` (same gain names); with ``acceleration =
+    { kind = "filtered" }`` the acceleration terms carry the filter (:func:`kernel`, ours: the
+    analysis builder has no filter).
     """
     p = params if isinstance(params, YokokohjiParams) else YokokohjiParams.model_validate(params)
     pl = plant if isinstance(plant, ArmModel) else ArmModel(**dict(plant))
     gains = p.scheme.gains(resolve_model(p, pl))
+    acc = p.acceleration
+    label = f"yokokohji {p.scheme.kind}"
+    if not isinstance(acc, FilteredAcceleration):
+        # the analysis package's builder of (14) is the reference two-port of these gains
+        from ..analysis.yokokohji import yokokohji
+
+        return yokokohji(m_m=pl.m_m, b_m=pl.b_m, m_s=pl.m_s, b_s=pl.b_s, T1=T1, T2=T2,
+                         label=label, **gains.as_dict())
+    cutoff = acc.cutoff
     return LinearTeleoperator(
         family="yokokohji", params={**gains.as_dict(), "m_m": pl.m_m, "b_m": pl.b_m,
                                     "m_s": pl.m_s, "b_s": pl.b_s},
-        kernel_fn=kernel(gains, pl, T1, T2), T1=T1, T2=T2, label=f"yokokohji {p.scheme.kind}",
+        kernel_fn=kernel(gains, pl, T1, T2, cutoff), T1=T1, T2=T2, label=label,
     )
 
 

@@ -1,0 +1,403 @@
+"""``teleop-sim bench``: the cost of the loop next to the bare MuJoCo floor, in one process.
+
+Absolute times depend on the machine; ratios measured side by side in one process hold on a
+noisy one. Every quantity is the best (minimum) of ``repeat`` interleaved repetitions, each on a
+freshly built simulation (build time is reported apart, never inside a per-ms figure).
+
+Per case (a shipped scenario, its duration overridden, its ``[expect]`` table dropped):
+
+- floor: ``mj_step`` of the same compiled world (``sim.world.model``, a copy of its initial
+  ``data``), ticks × substeps times from a Python loop, zero controls — bare MuJoCo;
+- loop: the tick loop alone (``Result.wall_time_s``, timed by :meth:`Simulation.run` around its
+  loop);
+- run: the whole :meth:`Simulation.run` — loop plus cutting the named signals, metrics and
+  expectations (what a user and a sweep pay per run);
+- recording: ``teleop_sim.recording.record_result(result, dir, mode="save")`` after the run.
+
+Figures: µs per simulated ms = wall s · 1e6 / (simulated s · 1e3); real-time factor RTF =
+simulated s / wall s of the run; ratio to floor = run µs/ms ÷ floor µs/ms. A case whose scenario
+or controller does not exist (yet) is reported ``skipped`` with the reason and picked up as soon
+as it exists.
+
+JSON (``teleop-sim bench --json``), one object:
+
+- ``schema``: ``"teleop-sim-bench/1"``; ``quick``: bool; ``repeat``: repetitions (best of);
+  ``duration_s``: forced simulated duration or null (each scenario's own, capped at
+  :data:`FULL_DURATION_CAP` s); ``versions``: python, numpy, mujoco, pinocchio, teleop_sim;
+  ``platform``; ``cpus``.
+- ``cases``: {name: case}; a case has ``status`` (``ok`` | ``skipped`` | ``error``), ``reason``
+  (why skipped/error, else ""), ``scenario``, ``description``, and when ok: ``sim_time_s``,
+  ``ticks``, ``substeps``, ``diverged``, ``build_s``, ``floor_us_per_ms``, ``loop_us_per_ms``,
+  ``run_us_per_ms``, ``rtf``, ``ratio_to_floor`` (run/floor), ``loop_ratio_to_floor``,
+  ``recording`` {``status``, ``reason``, ``record_us_per_ms``, ``ratio`` ((run + record)/run)};
+  with ``--profile`` also ``profile``: [{``function``, ``calls``, ``own_us_per_tick``,
+  ``cum_us_per_tick``}] (cProfile of one run, top 12 by own time).
+- ``budgets``: {name: {``description``, ``value``, ``limit``, ``pass`` (bool, null if not
+  measurable), ``case``}} for ``pd_2dof_peg_vs_floor`` (≤ 3), ``impedance_2dof_vs_floor``
+  (≤ 5), ``delay_10s_vs_1ms`` (run µs/ms ratio, ≤ 1.10), ``recording_overhead`` (worst case,
+  ≤ 1.30).
+- ``all_pass``: every measurable budget passed (null if none was measurable).
+
+Budgets are reported, never asserted: this is a benchmark, not a test.
+"""
+
+from __future__ import annotations
+
+import copy
+import gc
+import math
+import os
+import platform
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .errors import TeleopSimError
+
+SCHEMA = "teleop-sim-bench/1"
+FULL_DURATION_CAP = 20.0
+"""s: the full benchmark runs each scenario for its own duration, at most this long."""
+QUICK_DURATION = 0.5
+"""s simulated per run with ``--quick``."""
+FULL_REPEAT, QUICK_REPEAT = 3, 5
+
+
+@dataclass(frozen=True)
+class BenchCase:
+    """A scenario to time: a shipped name plus fixed overrides."""
+
+    name: str
+    scenario: str
+    description: str
+    overrides: tuple[str, ...] = ()
+    record: bool = True
+
+
+def _delay(seconds: float) -> tuple[str, ...]:
+    line = f'{{ kind = "constant", delay = {seconds!r} }}'
+    return (f"channel.forward={line}", f"channel.backward={line}")
+
+
+CASES: tuple[BenchCase, ...] = (
+    BenchCase("pd_1dof", "imaida_sim_case2",
+              "1-DOF Type B PD rig pushing a held mass (Imaida & Senda Table 4 case 2)"),
+    BenchCase("pd_2dof_peg", "imaida_peg_case2",
+              "2-DOF planar arm, Type B PD, peg-in-hole contact (Imaida & Senda Table 6)"),
+    BenchCase("impedance_2dof", "do_namerikawa_free",
+              "Do & Namerikawa task-space impedance with Pinocchio terms (free motion)"),
+    BenchCase("delay_1ms", "imaida_sim_case2", "pd_1dof with 1 ms delays", _delay(0.001),
+              record=False),
+    BenchCase("delay_10s", "imaida_sim_case2", "pd_1dof with 10 s delays", _delay(10.0),
+              record=False),
+)
+
+
+@dataclass(frozen=True)
+class Budget:
+    name: str
+    description: str
+    limit: float
+    case: str | None = None
+
+
+BUDGETS: tuple[Budget, ...] = (
+    Budget("pd_2dof_peg_vs_floor", "2-DOF peg-in-hole PD run within 3x the floor", 3.0,
+           "pd_2dof_peg"),
+    Budget("impedance_2dof_vs_floor", "Pinocchio impedance run within 5x the floor", 5.0,
+           "impedance_2dof"),
+    Budget("delay_10s_vs_1ms", "10 s delay costs at most 10% more than 1 ms", 1.10),
+    Budget("recording_overhead", "Rerun recording adds at most 30% (worst case)", 1.30),
+)
+
+
+def _us_per_ms(wall_s: float, sim_s: float) -> float:
+    return wall_s * 1e6 / (sim_s * 1e3) if sim_s > 0 else math.nan
+
+
+def _recorder() -> tuple[Any, str]:
+    """(record_result, "") or (None, why it is unavailable)."""
+    try:
+        from .recording import record_result
+    except ImportError as exc:
+        return None, f"teleop_sim.recording is not available ({exc})"
+    return record_result, ""
+
+
+def _floor(world: Any, n_steps: int) -> float:
+    """Wall s of ``n_steps`` bare ``mj_step`` calls on a copy of the world's initial data."""
+    import mujoco
+
+    m = world.model
+    d = copy.copy(world.data)  # an independent MjData: the simulation's own stays untouched
+    step = mujoco.mj_step
+    t0 = time.perf_counter()
+    for _ in range(n_steps):
+        step(m, d)
+    return time.perf_counter() - t0
+
+
+@dataclass
+class _Prepared:
+    """A case whose scenario loaded and built: ready to be timed."""
+
+    case: BenchCase
+    scenario: Any
+    sim_s: float
+    record: Any
+    record_reason: str
+    best: dict[str, float]
+    result: Any = None
+    rec_error: str = ""
+    error: str = ""
+
+
+def prepare_case(case: BenchCase, duration: float | None) -> _Prepared | dict[str, Any]:
+    """Load and build once; a missing scenario/controller gives the ``skipped`` entry."""
+    from .loop import Simulation
+    from .scenario import load_scenario
+
+    try:
+        base = load_scenario(case.scenario, case.overrides)
+        sim_s = (min(base.scenario.duration, FULL_DURATION_CAP) if duration is None
+                 else duration)
+        overrides = (*case.overrides, f"scenario.duration={sim_s!r}", "expect={}")
+        scenario = load_scenario(case.scenario, overrides)
+        Simulation.build(scenario)  # fail here (skipped) rather than inside the timing loop
+    except TeleopSimError as exc:
+        return {**_head(case), "status": "skipped", "reason": str(exc)}
+    record, reason = _recorder() if case.record else (None, "not measured for this case")
+    best = dict.fromkeys(("build", "floor", "loop", "run", "record"), math.inf)
+    return _Prepared(case, scenario, sim_s, record, reason, best)
+
+
+def _head(case: BenchCase) -> dict[str, Any]:
+    return {"status": "ok", "reason": "", "scenario": case.scenario,
+            "description": case.description}
+
+
+def measure_once(p: _Prepared) -> None:
+    """One repetition of one case: build, floor, run, recording; keeps the minima in p.best."""
+    from .loop import Simulation
+
+    best = p.best
+    try:
+        gc.collect()
+        t0 = time.perf_counter()
+        sim = Simulation.build(p.scenario)
+        best["build"] = min(best["build"], time.perf_counter() - t0)
+        best["floor"] = min(best["floor"], _floor(sim.world, sim.n_ticks * sim.substeps))
+        gc.collect()
+        t0 = time.perf_counter()
+        result = sim.run()
+        best["run"] = min(best["run"], time.perf_counter() - t0)
+        best["loop"] = min(best["loop"], result.wall_time_s)
+        p.result = result
+    except Exception as exc:  # the bench reports a failing case and goes on with the others
+        p.error = f"{type(exc).__name__}: {exc}"
+        return
+    if p.record is None or p.rec_error:
+        return
+    with tempfile.TemporaryDirectory(prefix="teleop-bench-") as tmp:
+        t0 = time.perf_counter()
+        try:
+            p.record(result, Path(tmp), mode="save")
+        except Exception as exc:  # a broken recorder is reported, not fatal
+            p.rec_error = f"{type(exc).__name__}: {exc}"
+        best["record"] = min(best["record"], time.perf_counter() - t0)
+
+
+def summarize_case(p: _Prepared, profile: bool = False) -> dict[str, Any]:
+    """The report entry of a measured case (module docstring)."""
+    out = _head(p.case)
+    if p.error or p.result is None:
+        return {**out, "status": "error", "reason": p.error or "not measured"}
+    best, result = p.best, p.result
+    done_s = result.sim_time_s  # a diverged run stops early: normalise by what was simulated
+    floor = _us_per_ms(best["floor"] * done_s / p.sim_s, done_s)
+    run = _us_per_ms(best["run"], done_s)
+    loop = _us_per_ms(best["loop"], done_s)
+    out.update(
+        sim_time_s=done_s, ticks=int(result["t"].size),
+        substeps=p.scenario.scenario.substeps, diverged=bool(result.diverged),
+        build_s=best["build"], floor_us_per_ms=floor, loop_us_per_ms=loop, run_us_per_ms=run,
+        rtf=done_s / best["run"] if best["run"] > 0 else math.inf,
+        ratio_to_floor=run / floor, loop_ratio_to_floor=loop / floor,
+    )
+    if p.record is None:
+        out["recording"] = {"status": "skipped", "reason": p.record_reason,
+                            "record_us_per_ms": None, "ratio": None}
+    elif p.rec_error:
+        out["recording"] = {"status": "error", "reason": p.rec_error, "record_us_per_ms": None,
+                            "ratio": None}
+    else:
+        out["recording"] = {"status": "ok", "reason": "",
+                            "record_us_per_ms": _us_per_ms(best["record"], done_s),
+                            "ratio": (best["run"] + best["record"]) / best["run"]}
+    if profile:
+        out["profile"] = profile_case(p.scenario)
+    return out
+
+
+def profile_case(scenario: Any, top: int = 12) -> list[dict[str, Any]]:
+    """cProfile of one :meth:`Simulation.run`: the ``top`` functions by own time, µs per tick."""
+    import cProfile
+    import pstats
+
+    from .loop import Simulation
+
+    sim = Simulation.build(scenario)
+    prof = cProfile.Profile()
+    prof.enable()
+    sim.run()
+    prof.disable()
+    stats = pstats.Stats(prof)
+    ticks = max(1, sim.n_ticks)
+    rows = []
+    for (file, line, func), (_cc, ncalls, tottime, cumtime, _) in stats.stats.items():
+        rows.append({"function": f"{Path(file).name}:{line}({func})", "calls": ncalls,
+                     "own_us_per_tick": tottime * 1e6 / ticks,
+                     "cum_us_per_tick": cumtime * 1e6 / ticks})
+    rows.sort(key=lambda r: r["own_us_per_tick"], reverse=True)
+    return rows[:top]
+
+
+def _budgets(cases: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    def ok(name: str) -> dict[str, Any] | None:
+        c = cases.get(name)
+        return c if c is not None and c["status"] == "ok" else None
+
+    out: dict[str, dict[str, Any]] = {}
+    for b in BUDGETS:
+        value, case = None, b.case
+        if b.case is not None:
+            c = ok(b.case)
+            value = c["ratio_to_floor"] if c else None
+        elif b.name == "delay_10s_vs_1ms":
+            short, long = ok("delay_1ms"), ok("delay_10s")
+            if short and long:
+                value = long["run_us_per_ms"] / short["run_us_per_ms"]
+        elif b.name == "recording_overhead":
+            ratios = {n: c["recording"]["ratio"] for n, c in cases.items()
+                      if c["status"] == "ok" and c["recording"]["status"] == "ok"}
+            if ratios:
+                case = max(ratios, key=lambda n: ratios[n])
+                value = ratios[case]
+        out[b.name] = {"description": b.description, "value": value, "limit": b.limit,
+                       "pass": None if value is None else bool(value <= b.limit), "case": case}
+    return out
+
+
+def _versions() -> dict[str, str]:
+    import mujoco
+    import numpy
+
+    from . import __version__
+
+    out = {"python": platform.python_version(), "numpy": numpy.__version__,
+           "mujoco": mujoco.__version__, "teleop_sim": __version__}
+    try:
+        import pinocchio
+
+        out["pinocchio"] = pinocchio.__version__
+    except ImportError:
+        out["pinocchio"] = "not installed"
+    return out
+
+
+def run_bench(*, quick: bool = False, duration: float | None = None, repeat: int | None = None,
+              cases: Sequence[str] | None = None, profile: bool = False,
+              progress: Any = None) -> dict[str, Any]:
+    """Measure the cases (all, or those named) and return the report (module docstring)."""
+    from .errors import ConfigError
+
+    chosen = list(CASES)
+    if cases:
+        known = {c.name: c for c in CASES}
+        unknown = [n for n in cases if n not in known]
+        if unknown:
+            raise ConfigError(f"unknown bench case(s) {unknown}; expected some of "
+                              f"{', '.join(known)}")
+        chosen = [known[n] for n in cases]
+    if duration is not None and not (duration > 0 and math.isfinite(duration)):
+        raise ConfigError(f"--duration = {duration}; expected a simulated time > 0 (s)")
+    reps = repeat if repeat is not None else (QUICK_REPEAT if quick else FULL_REPEAT)
+    if reps < 1:
+        raise ConfigError(f"--repeat = {reps}; expected an integer >= 1")
+    forced = duration if duration is not None else (QUICK_DURATION if quick else None)
+    entries: dict[str, _Prepared | dict[str, Any]] = {
+        case.name: prepare_case(case, forced) for case in chosen}
+    ready = [e for e in entries.values() if isinstance(e, _Prepared)]
+    if ready:
+        measure_once(ready[0])  # warm-up (first-call costs, caches); its timings are dropped
+        ready[0].best = dict.fromkeys(ready[0].best, math.inf)
+    # interleaved: repetition r of every case before repetition r + 1 of any, so slow phases
+    # of a noisy machine hit all cases alike and the best-of-N minima stay comparable
+    for r in range(reps):
+        for p in ready:
+            if progress is not None:
+                progress(f"{p.case.name} ({r + 1}/{reps})")
+            if not p.error:
+                measure_once(p)
+    results = {name: summarize_case(e, profile) if isinstance(e, _Prepared) else e
+               for name, e in entries.items()}
+    budgets = _budgets(results)
+    measured = [b["pass"] for b in budgets.values() if b["pass"] is not None]
+    return {
+        "schema": SCHEMA, "quick": quick, "repeat": reps, "duration_s": forced,
+        "versions": _versions(), "platform": platform.platform(), "cpus": os.cpu_count(),
+        "cases": results, "budgets": budgets,
+        "all_pass": all(measured) if measured else None,
+    }
+
+
+def _f(v: float | None, fmt: str) -> str:
+    return "-" if v is None or not math.isfinite(v) else format(v, fmt)
+
+
+def format_report(report: dict[str, Any]) -> str:
+    """The human-readable table of a :func:`run_bench` report."""
+    v = report["versions"]
+    dur = (f"{report['duration_s']:g} s simulated" if report["duration_s"] is not None
+           else f"scenario durations (at most {FULL_DURATION_CAP:g} s)")
+    lines = [f"teleop-sim bench: {dur}, best of {report['repeat']}; mujoco {v['mujoco']}, "
+             f"pinocchio {v['pinocchio']}, python {v['python']}",
+             "", f"{'case':16s} {'us/sim-ms':>10s} {'RTF':>8s} {'x floor':>8s} "
+                 f"{'loop x floor':>13s} {'floor us/ms':>12s} {'build s':>8s} {'recording':>10s}"]
+    for name, c in report["cases"].items():
+        if c["status"] != "ok":
+            lines.append(f"{name:16s} {c['status']}: {c['reason']}")
+            continue
+        r = c["recording"]
+        rec = f"{r['ratio']:.2f}x" if r["status"] == "ok" else r["status"]
+        note = "  (diverged: shorter run)" if c["diverged"] else ""
+        lines.append(f"{name:16s} {_f(c['run_us_per_ms'], '10.1f')} {_f(c['rtf'], '7.1f')}x "
+                     f"{_f(c['ratio_to_floor'], '8.2f')} {_f(c['loop_ratio_to_floor'], '13.2f')} "
+                     f"{_f(c['floor_us_per_ms'], '12.2f')} {_f(c['build_s'], '8.3f')} "
+                     f"{rec:>10s}{note}")
+    skipped_rec = {c["recording"]["reason"] for c in report["cases"].values()
+                   if c["status"] == "ok" and c["recording"]["status"] != "ok"
+                   and c["recording"]["reason"] != "not measured for this case"}
+    for reason in sorted(skipped_rec):
+        lines.append(f"recording: {reason}")
+    lines += ["", "budgets:"]
+    for b in report["budgets"].values():
+        tag = "SKIP" if b["pass"] is None else ("PASS" if b["pass"] else "OVER")
+        where = f" [{b['case']}]" if b["case"] else ""
+        lines.append(f"  {tag:4s}  {b['description']}: {_f(b['value'], '.2f')} "
+                     f"(limit {b['limit']:g}){where}")
+    for name, c in report["cases"].items():
+        if c.get("profile"):
+            lines += ["", f"profile {name} (own time, us per tick):"]
+            for p in c["profile"]:
+                lines.append(f"  {p['own_us_per_tick']:8.2f}  {p['cum_us_per_tick']:8.2f}  "
+                             f"{p['calls']:>8d}  {p['function']}")
+    return "\n".join(lines)
+
+
+def progress_to_stderr(name: str) -> None:
+    if sys.stderr.isatty():
+        print(f"bench: measuring {name} ...", file=sys.stderr, flush=True)

@@ -1,0 +1,185 @@
+"""analyze_linear / analyze_scenario: the JSON behind `teleop-sim analyze`, and the cross-check
+between the controllers' own two-ports and the analysis package's independent builders."""
+
+from __future__ import annotations
+
+import copy
+import json
+from typing import Any
+
+import numpy as np
+import pytest
+
+from teleop_sim.analysis import (
+    TABLE2_COMMON,
+    TABLE2_STABLE,
+    Impedance,
+    analyze_linear,
+    analyze_scenario,
+    cho_park,
+    delgado_mu_test,
+    delgado_scheme,
+    format_report,
+    imaida_pd,
+    yokokohji_scheme,
+)
+from teleop_sim.analysis.scenario_map import model_from_scenario
+from teleop_sim.errors import ConfigError
+from teleop_sim.scenario import load_scenario, scenario_from_dict
+
+BASE: dict[str, Any] = {
+    "scenario": {"name": "analysis_test", "duration": 1.0},
+    "master": {"arm": "linear_1dof", "params": {"mass": 1.0, "damping": 0.0}},
+    "slave": {"arm": "linear_1dof", "params": {"mass": 1.0, "damping": 0.0}},
+    "channel": {"forward": {"kind": "constant", "delay": 0.05},
+                "backward": {"kind": "constant", "delay": 0.05}},
+    "controller": {"kind": "pd", "K": 10.0, "D1": 0.02, "D2": 1.0},
+}
+
+
+def _scenario(**tables: Any):
+    data = copy.deepcopy(BASE)
+    data.update(copy.deepcopy(tables))
+    return scenario_from_dict(data)
+
+
+def _strict_json(result: dict) -> dict:
+    # JSON-ready means: serialisable without NaN/inf and back to the same values
+    return json.loads(json.dumps(result, allow_nan=False))
+
+
+def test_pd_keys_and_values():
+    r = _strict_json(analyze_linear(imaida_pd(m_m=1, m_s=1, K=10, D1=0.02, D2=1.0, T=0.05)))
+    assert r["family"] == "imaida_pd"
+    assert r["h11_dc"] == pytest.approx(1.04, rel=1e-12)
+    assert 0.0 < r["min_D1"] < 0.02 and r["imaida_24_satisfied"] is True
+    assert r["llewellyn_stable"] is True and r["passive"] is True
+    for key in ("poles", "mu_bound", "gamma_min", "fstar_max", "Jp"):
+        assert key not in r  # not applicable / no inputs given
+    assert "Imaida (24) min D1" in format_report(r)
+
+
+def test_pd_type_a_below_bound_is_flagged():
+    r = analyze_linear(imaida_pd(m_m=1, m_s=1, K=10, D1=0.4, T=0.05))
+    assert r["min_D1"] == pytest.approx(0.5) and r["imaida_24_satisfied"] is False
+    assert r["llewellyn_stable"] is False
+    assert "VIOLATED" in format_report(r)
+
+
+def test_cho_park_defaults_to_the_papers_bounds():
+    r = _strict_json(analyze_linear(cho_park(**TABLE2_COMMON, **TABLE2_STABLE, T1=0.75,
+                                             T2=0.75)))
+    assert r["fstar_max"] == pytest.approx(1.345e-4, rel=0.02)  # see test_analysis_cho_park
+    assert 0.3 < r["fstar_argmax_w"] < 1.1 and r["fstar_satisfied"] is False
+    assert "h11_dc" not in r  # h11 = k̄_m/s + ... diverges at DC
+
+
+def test_delgado_keys():
+    m = delgado_scheme("gamma-4C", K=0.1, M_m=0.001, B_m=0.02, gamma=12)
+    r = _strict_json(analyze_linear(m, h_max=0.5, d=0.45))
+    np.testing.assert_allclose(np.array(r["poles"]), [[-10, 0]] * 4, atol=1e-2)  # 4-fold root
+    assert r["nominally_stable"] is True
+    assert r["mu_bound"] == pytest.approx(delgado_mu_test(m, 0.5, 0.45).Gamma, rel=1e-12)
+    assert r["mu_passes"] is True
+    assert r["gamma_min"] == pytest.approx(11.21, rel=2e-3)
+    assert "μ-test" in format_report(r)
+
+
+def test_yokokohji_defaults_to_the_papers_operator():
+    m = yokokohji_scheme("ideal_coupling", m_m=6, b_m=0.1, m_s=6, b_s=0.1, k1=8, k2=70)
+    r = _strict_json(analyze_linear(m, environment=Impedance(3.0, 1.0, 50.0)))
+    for key in ("Jp", "Jf", "Jp_free", "Jf_free", "Jp_rigid", "Jf_rigid"):
+        assert abs(r[key]) < 1e-10  # ideal response III (see test_analysis_yokokohji)
+    assert r["closed_loop_stable"] is True
+
+
+def test_shipped_imaida_scenario():
+    r = _strict_json(analyze_scenario(load_scenario("imaida_sim_case2")))
+    assert r["h11_dc"] == pytest.approx(1.04, rel=1e-12)  # Sec. 3.1
+    assert r["min_D1"] < 0.02 and r["llewellyn_stable"] is True
+    assert r["plant"] == {"m_m": 1.0, "b_m": 0.0, "m_s": 1.0, "b_s": 0.0}
+    assert "grasped object" in r["environment_model"]
+    assert r["Jp"] > 0 and r["Jf"] > 0
+
+
+def test_cho_park_controller_two_port_equals_the_analysis_builder():
+    # The scenario → model mapping (plant from the arm files, delays from the channel, model
+    # values from the controller table) must give our builder's two-port; and the controller
+    # module keeps its own derivation of (1)+(5), (2)+(7) (use_analysis=False), which must agree
+    # with ours. The controller's model differs from the plant so that plant terms do not cancel.
+    ctrl = {"kind": "impedance_loopback", "k_p": 0.1, "k_f": 0.05,
+            "master_impedance": {"mass": 0.02, "damping": 0.05, "stiffness": 0.04},
+            "slave_impedance": {"mass": 0.09, "damping": 5.5, "stiffness": 45.0},
+            "plant_master": {"mass": 0.8, "damping": 0.1},
+            "plant_slave": {"mass": 1.3, "damping": 0.2}}
+    sc = _scenario(controller=ctrl,
+                   channel={"forward": {"kind": "constant", "delay": 0.3},
+                            "backward": {"kind": "constant", "delay": 0.5}})
+    model, _ = model_from_scenario(sc)
+    ours = cho_park(**TABLE2_COMMON, **TABLE2_STABLE, T1=0.3, T2=0.5, m_m=1.0, b_m=0.0,
+                    m_s=1.0, b_s=0.0, m_m_model=0.8, b_m_model=0.1, m_s_model=1.3,
+                    b_s_model=0.2)
+    w = np.geomspace(1e-2, 1e2, 200)
+    np.testing.assert_allclose(model.hybrid(w), ours.hybrid(w), rtol=1e-10, atol=1e-14)
+    from teleop_sim.controllers.cho_park import Plant1DOF, two_port
+
+    theirs = two_port(sc.controller_params(), Plant1DOF(1.0, 0.0, 1.0, 0.0), T1=0.3, T2=0.5,
+                      use_analysis=False)
+    np.testing.assert_allclose(theirs.hybrid(w), ours.hybrid(w), rtol=1e-10, atol=1e-14)
+    r = analyze_scenario(sc)
+    assert "fstar_max" in r and r["plant"]["m_s"] == pytest.approx(1.0)
+
+
+def test_four_channel_scenario_and_delay_bounds():
+    ctrl = {"kind": "four_channel", "preset": "gamma-4C", "K": 0.1, "gamma": 12.0}
+    line = {"kind": "bounded_random", "h": 0.25, "kappa": 0.2, "d": 0.45, "h_max": 0.5}
+    sc = _scenario(controller=ctrl, channel={"timing": "theory", "forward": line,
+                                             "backward": line},
+                   master={"arm": "linear_1dof", "params": {"mass": 0.001, "damping": 0.02}},
+                   slave={"arm": "linear_1dof", "params": {"mass": 0.001, "damping": 0.02}})
+    model, extra = model_from_scenario(sc)
+    assert extra["h_max"] == 0.5 and extra["d"] == 0.45
+    ours = delgado_scheme("gamma-4C", K=0.1, M_m=0.001, B_m=0.02, gamma=12.0, T1=0.25, T2=0.25)
+    w = np.geomspace(1e-2, 1e3, 100)
+    np.testing.assert_allclose(model.impedance(w), ours.impedance(w), rtol=1e-12)
+    r = analyze_scenario(sc, gamma_min=False)
+    assert r["mu_passes"] is True and "gamma_min" not in r
+
+
+@pytest.mark.parametrize(
+    "scheme, ours",
+    [
+        ({"kind": "intervening_impedance"},
+         dict(name="intervening_impedance", k1=8.0, k2=70.0, m_hat=2.0, b_hat=1.0, lam=0.21)),
+        ({"kind": "ideal_coupling"}, dict(name="ideal_coupling", k1=8.0, k2=70.0)),
+        ({"kind": "symmetric_position_servo"}, dict(name="position_servo", velocity="local")),
+        ({"kind": "force_reflecting_servo"},
+         dict(name="force_reflecting_servo", velocity="local")),
+    ],
+)
+def test_yokokohji_controller_two_port_equals_the_analysis_builder(scheme, ours):
+    plant = {"arm": "linear_1dof", "params": {"mass": 6.0, "damping": 0.1}}
+    sc = _scenario(controller={"kind": "yokokohji", "scheme": scheme},
+                   channel={"forward": {"kind": "constant", "delay": 0.0},
+                            "backward": {"kind": "constant", "delay": 0.0}},
+                   master=plant, slave=copy.deepcopy(plant),
+                   operator={"impedance": {"mass": 2.0, "damping": 2.0, "stiffness": 10.0}})
+    model, _ = model_from_scenario(sc)
+    name = ours.pop("name")
+    ref = yokokohji_scheme(name, m_m=6.0, b_m=0.1, m_s=6.0, b_s=0.1, **ours)
+    w = np.geomspace(1e-2, 1e3, 100)
+    np.testing.assert_allclose(model.two_port(w).chain(), ref.two_port(w).chain(), rtol=1e-9,
+                               atol=1e-12)
+
+
+def test_unsupported_scenarios_are_rejected():
+    with pytest.raises(ConfigError, match="no linear frequency-domain model"):
+        model_from_scenario(_scenario(controller={"kind": "none"}))
+    two_dof = {"arm": "planar_2dof"}
+    with pytest.raises(ConfigError, match="analysis is 1-DOF"):
+        model_from_scenario(_scenario(master=two_dof, slave=copy.deepcopy(two_dof)))
+
+
+def test_analyze_linear_rejects_non_models():
+    with pytest.raises(ConfigError, match="expected a LinearTeleoperator"):
+        analyze_linear("pd")  # type: ignore[arg-type]
