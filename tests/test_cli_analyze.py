@@ -39,3 +39,30 @@ def test_analyze_rejects_a_family_without_linear_model(tmp_path, capsys) -> None
     assert main(["analyze", str(path)]) == 2
     err = capsys.readouterr().err
     assert "cannot analyze" in err and "Traceback" not in err
+
+
+def test_pd_two_port_matches_the_simulated_static_coupling() -> None:
+    """One controller, two views: the PD's z12 at low frequency is K/s (a spring K) — the
+    simulated static push gives x_m − x_s = F/K (Imaida: the coupling is a spring K)."""
+    import numpy as np
+
+    from teleop_sim.controllers.pd import PDParams, two_port
+    from teleop_sim.loop import run
+    from teleop_sim.scenario import scenario_from_dict
+
+    params = PDParams(K=10.0, D1=0.5, D2=0.0)
+    model = two_port(params, m_m=1.0, m_s=1.0, T1=0.05, T2=0.05)
+    z = model.two_port(np.array([1e-4])).impedance()[0]
+    # z12 = K e^{-sT}/s: at ω = 1e-4 rad/s, |z12|·ω = K to 1e-6 relative
+    assert abs(abs(z[0, 1]) * 1e-4 - 10.0) < 1e-5
+    # simulation: slave against a stiff held spring, 1 N pushes; at rest x_m − x_s = F/K
+    data = scenario_dict(
+        scenario={"duration": 30.0},
+        operator={"impedance": {"mass": 0.0, "damping": 0.0, "stiffness": 0.0},
+                  "force": [{"kind": "constant", "value": 1.0}]},
+        slave={"environment": {"kind": "grasped_object", "mass": 1.0, "damping": 5.0,
+                               "stiffness": 100.0}},
+        controller={"kind": "pd", "K": 10.0, "D1": 0.5, "D2": 0.0})
+    r = run(scenario_from_dict(data))
+    gap = r["master.q"][-1, 0] - r["slave.q"][-1, 0]
+    assert abs(gap - 1.0 / 10.0) < 1e-6  # settled to 1e-6 m after 30 s (decay time ~2 s)

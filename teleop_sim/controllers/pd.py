@@ -133,3 +133,21 @@ def build_pd(params: PDParams, ctx: PairContext) -> ControllerPair:
     slave = _PDSide(ctx.slave, ls, lm, K=g["K_s"], D1=g["D1_s"], D2=g["D2_s"],
                     peer_scale=1.0 / params.n, master=False)
     return ControllerPair(master, slave)
+
+
+def two_port(params: PDParams, *, m_m: float, m_s: float, b_m: float = 0.0, b_s: float = 0.0,
+             T1: float = 0.0, T2: float = 0.0):
+    """The same controller as a frequency-domain two-port (Imaida eq. 21; eq. 39 when scaled).
+
+    Delegates to :func:`teleop_sim.analysis.imaida_pd` with this family's per-side gains (the
+    master's from eq. 38 when ``k``, ``n`` are given), so simulation and analysis read one
+    parameter set. Plant: masses m (kg or kg·m²) and viscous coefficients b of both arms.
+    """
+    from ..analysis import imaida_pd
+
+    g = params.side_gains(1)
+    return imaida_pd(m_m=m_m, m_s=m_s, b_m=b_m, b_s=b_s,
+                     K_m=float(g["K_m"][0]), K_s=float(g["K_s"][0]),
+                     D1_m=float(g["D1_m"][0]), D1_s=float(g["D1_s"][0]),
+                     D2_m=float(g["D2_m"][0]), D2_s=float(g["D2_s"][0]),
+                     T1=T1, T2=T2, n=params.n)
