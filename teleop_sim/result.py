@@ -119,6 +119,40 @@ def _generalized(world, view, q: np.ndarray, f_world: np.ndarray) -> np.ndarray:
     return out
 
 
+class SignalTable(dict):
+    """``dict`` of named signals where some are computed on first access.
+
+    Joint-space forces of hinge arms need the kinematics of every sample (~4 µs each); a sweep
+    or benchmark that never reads them should not pay for them. ``lazy[name]`` is a function
+    returning the array; reading, iterating values or saving materializes it once.
+    """
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.lazy: dict = {}
+
+    def add_lazy(self, name: str, compute) -> None:
+        self.lazy[name] = compute
+        super().__setitem__(name, None)
+
+    def __getitem__(self, name: str):
+        if name in self.lazy:
+            super().__setitem__(name, self.lazy.pop(name)())
+        return super().__getitem__(name)
+
+    def get(self, name, default=None):
+        return self[name] if name in self else default
+
+    def values(self):
+        return [self[k] for k in self]
+
+    def items(self):
+        return [(k, self[k]) for k in self]
+
+    def copy(self):
+        return {k: self[k] for k in self}
+
+
 @dataclass
 class Result:
     """The outcome of one run: named arrays, metrics, expectations and run info."""
@@ -154,7 +188,7 @@ class Result:
                     controllers, operator, external_force: np.ndarray,
                     events: list[dict]) -> Result:
         n = n_done
-        a: dict[str, np.ndarray] = {"t": np.arange(n) * dt}
+        a = SignalTable({"t": np.arange(n) * dt})
         sign = {"master": -1.0, "slave": 1.0}
         sd = record.sensordata[:n]
         for side, view in (("master", world.master), ("slave", world.slave)):
@@ -167,7 +201,8 @@ class Result:
             local = sd[:, view.force_adr:view.force_adr + 3]
             f_world = sign[side] * _quat_rotate(sd[:, view.rec_quat], local)
             a[f"{side}.f"] = f_world[:, :2].copy()
-            a[f"{side}.f_joint"] = _generalized(world, view, a[f"{side}.q"], f_world)
+            a.add_lazy(f"{side}.f_joint", lambda w=world, v=view, q=a[f"{side}.q"],
+                       f=f_world: _generalized(w, v, q, f))
         for line, rx, layout, receiver in (
             ("fwd", record.rx_forward, controllers.master.layout, "slave"),
             ("bwd", record.rx_backward, controllers.slave.layout, "master"),
@@ -227,7 +262,7 @@ class Result:
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
         (out / "metrics.json").write_text(json.dumps(self.summary(), indent=2) + "\n")
-        np.savez_compressed(out / "trajectory.npz", **self.arrays)
+        np.savez_compressed(out / "trajectory.npz", **dict(self.arrays.items()))
         (out / "scenario.toml").write_text(dump_toml(self.scenario.raw))
         return out
 

@@ -98,6 +98,10 @@ class ArmView:
         self.rec_quat = sensor_slice(model, [f"rec/quat/{sensor_site}"])
         self._jac = np.zeros((3, model.nv))
         self._jac_local = np.zeros((3, self.n))
+        # views for the per-tick force rotation (stable: MjData buffers never move)
+        self._xmat_sensor = data.site_xmat[self.sensor_site]
+        self._force_local = data.sensordata[self.force_adr:self.force_adr + 3]
+        self._force_world = np.zeros(3)
 
     # --- tip kinematics (valid after mj_step1 / mj_forward of the current state) -------------
     def tip_position(self) -> np.ndarray:
@@ -116,9 +120,12 @@ class ArmView:
 
     # --- interaction force (valid after mj_step2: computed in the acceleration stage) --------
     def force_world(self) -> np.ndarray:
-        """Force (3,) the arm exerts on its hand/tool body, world frame, N."""
-        rot = self.data.site_xmat[self.sensor_site].reshape(3, 3)
-        return rot @ self.data.sensordata[self.force_adr:self.force_adr + 3]
+        """Force (3,) the arm exerts on its hand/tool body, world frame, N.
+
+        Returns an internal buffer, overwritten by the next call.
+        """
+        mujoco.mju_mulMatVec3(self._force_world, self._xmat_sensor, self._force_local)
+        return self._force_world
 
     def generalized(self, force_world: np.ndarray) -> np.ndarray:
         """Map a world force at the tip to joint space: J^T f, (n,)."""

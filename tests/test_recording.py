@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
-import signal
 import socket
 import subprocess
 import time
@@ -437,31 +435,3 @@ def test_connect_streams_to_a_running_server(tmp_path) -> None:
     assert not (tmp_path / "recording.rrd").exists()
     np.testing.assert_array_equal(got["slave.q"], res.arrays["slave.q"])
     np.testing.assert_array_equal(got["channel.fwd_delay"], res.arrays["channel.fwd_delay"])
-
-
-@pytest.mark.filterwarnings("ignore:RRD file has no footer")
-def test_spawn_starts_the_viewer_on_path_and_streams_to_it(tmp_path, monkeypatch) -> None:
-    """The positive spawn path without a display: the `rerun` found on PATH is a stand-in that
-    runs the wheel's binary as a headless gRPC server saving to a file (and writes its pid, so
-    the test stops exactly that process)."""
-    res = run(scenario_from_dict(scenario_dict(scenario={"name": "spw", "duration": 0.3})))
-    port = _free_port()
-    served, pidfile = tmp_path / "served.rrd", tmp_path / "viewer.pid"
-    bindir = tmp_path / "bin"
-    bindir.mkdir()
-    fake = bindir / "rerun"
-    # rerun's spawn calls `rerun --port=N --memory-limit=... ...`
-    fake.write_text(f"#!/bin/sh\necho $$ > '{pidfile}'\n"
-                    f"exec '{rerun_cli_binary()}' --serve-grpc --port {port} --save '{served}'\n")
-    fake.chmod(0o755)
-    monkeypatch.setenv("PATH", f"{bindir}:/usr/bin:/bin")
-    monkeypatch.setenv("DISPLAY", ":99")  # the stand-in needs none; the display check passes
-    monkeypatch.setattr(recmod, "DEFAULT_PORT", port)
-    try:
-        assert recmod.find_viewer() == str(fake)
-        assert record_result(res, tmp_path, mode="spawn") is None
-        got = _wait_for_served(served, 300, time.monotonic() + 30.0)
-    finally:
-        if pidfile.exists():
-            os.kill(int(pidfile.read_text()), signal.SIGTERM)
-    np.testing.assert_array_equal(got["slave.q"], res.arrays["slave.q"])

@@ -37,6 +37,15 @@ delgado_scheme_gains`; C_m = C_s = K, C_5 = C_6 = K')::
 
 Any C_i given explicitly overrides the preset's value.
 
+With C_2·C_3 ≠ 0 the transmitted forces also form a loop through the channel, f_m → f_s → f_m,
+with gain −C_2·C_3 per round trip (1/γ for γ-4C). In continuous time without delay it is an
+algebraic loop (hence Δ_Λ's factor 1 − 1/γ and the ill-posedness at γ = 1, Remark 3); with any
+delay — and the runtime's zero delay is one tick — it is a neutral-type mode decaying by 1/γ
+per round trip, which is why γ must exceed 1 here too.
+
+Traces: ``f_ext`` (the measured f_h or f_e) and ``tau_cmd`` (−f_mc or f_sc before the dead-zone
+compensation), per joint.
+
 Dead-zone pre-compensation (eq. 22): the Omni's input dead zone f_ef = DZ(f_i; D_pos, D_neg) is
 undone by writing f_i = DZ(f; −D_pos, −D_neg), i.e. τ + D_pos for τ > 0, τ − D_neg for τ < 0
 and 0 for τ = 0, to the motor. The transmitted plant force uses the uncompensated value (the
@@ -204,7 +213,9 @@ class _Side(SiteController):
         super().reset()
         x, v = self.view.q, self.view.qd
         f_ext = self._external()
-        # before any packet: the other side's signals are its initial state with zero force
+        # the first packets carry only the local part of the force (the remote terms need a
+        # packet). For γ-4C that is exactly the self-consistent rest value at q0 (the remote
+        # terms cancel: f_m = −K x_m(0)); for FP/3C-ii it lacks K x_s(0), a one-off pulse.
         u = self.lp * x + self.lv * v + self.cx * f_ext
         ox, ov, of = self._out
         self.outbox[ox] = x

@@ -93,6 +93,10 @@ class _PDSide(SiteController):
         self.scalar = self.n == 1
         if self.scalar:
             self.k0, self.d10, self.d20 = float(K[0]), float(D1[0]), float(D2[0])
+        # per-joint Python floats: for the papers' 2-3 joint arms a float loop is ~3x cheaper
+        # than numpy arithmetic on 2-vectors
+        self._gains = [(float(K[j]), float(D1[j]), float(D2[j])) for j in range(self.n)]
+        self._pq0, self._pqd0 = self._pq.start, self._pqd.start
 
     def reset(self) -> None:
         super().reset()
@@ -110,9 +114,16 @@ class _PDSide(SiteController):
             vr = self.peer_scale * float(inbox[self._pqd.start])
             self.tau[0] = self.k0 * (xr - x) + self.d20 * (vr - v) - self.d10 * v
         else:
-            xr = self.peer_scale * inbox[self._pq]
-            vr = self.peer_scale * inbox[self._pqd]
-            self.tau[:] = self.K * (xr - q) + self.D2 * (vr - qd) - self.D1 * qd
+            scale = self.peer_scale
+            xs, vs, rx = q.tolist(), qd.tolist(), inbox.tolist()
+            pq0, pqd0 = self._pq0, self._pqd0
+            tau = self.tau
+            j = 0
+            for kj, d1j, d2j in self._gains:
+                v = vs[j]
+                tau[j] = kj * (scale * rx[pq0 + j] - xs[j]) + d2j * (scale * rx[pqd0 + j] - v) \
+                    - d1j * v
+                j += 1
         self.outbox[self._q] = q
         self.outbox[self._qd] = qd
 
