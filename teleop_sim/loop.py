@@ -242,6 +242,8 @@ class Simulation:
                     progress(k, n)
         wall = time.perf_counter() - wall0
         n_done = k + 1 if n else 0
+        for t_phase, phase in op.events:
+            self.events.append({"t": t_phase, "event": "phase", "detail": phase})
         if diverged:
             self.events.append({"t": k * dt, "event": "diverged", "detail": reason})
         if progress is not None:
@@ -279,7 +281,8 @@ class Simulation:
         if cfg.task is not None or passive or not constant:
             return None
         muscle = self.operator.muscle
-        return np.array([push(muscle[k]) for k in range(self.n_ticks)])
+        # push() may return one reused buffer: copy each row
+        return np.array([push(muscle[k]).copy() for k in range(self.n_ticks)])
 
     def _hand_force_mapper(self) -> Callable[[np.ndarray], np.ndarray]:
         """Map the operator's force (its space) to the world force on the hand body (3,)."""

@@ -11,10 +11,10 @@ Layout of the composed model (names are prefixed):
 - ``master/...`` the master arm; body ``master/hand`` welded at the master ``tip`` site, its mass
   the operator's hand mass (Imaida eq. 3, m_op); sensor ``master/hand_force`` (force the master
   exerts on the hand, site frame) and ``master/tip_vel`` (tip linear velocity, world frame).
-- ``slave/...`` the slave arm; body ``slave/tool`` welded at the slave ``tip`` site carrying a
-  small collision sphere; sensor ``slave/tool_force`` (force the slave exerts on the tool and
-  everything attached to it, i.e. on the environment: f_s of Imaida eq. 2) and
-  ``slave/tip_vel``.
+- ``slave/...`` the slave arm; body ``slave/tool`` welded at the slave ``tip`` site carrying
+  a collision sphere (``TOOL_RADIUS``), or the arm's ``tool`` (``models/tools``); sensor
+  ``slave/tool_force`` (force the slave exerts on the tool and everything attached to it,
+  i.e. on the environment: f_s of Imaida eq. 2) and ``slave/tip_vel``.
 - ``env/...`` the environment (:mod:`teleop_sim.environments`), in the slave's base frame.
 
 Joints, dofs and actuators of each arm are contiguous (master first), so a side's state is a
@@ -36,7 +36,10 @@ from .errors import ModelError
 #: reach) and its environment never reach the master site.
 SLAVE_OFFSET = np.array([0.0, 2.5, 0.0])
 
-TOOL_RADIUS = 0.01  # m, collision sphere of the default tool (chosen: a fingertip-sized probe)
+#: m, collision sphere of the default tool. Chosen: a fingertip-sized probe that protrudes past
+#: the arms' link capsules (planar_2dof's are 0.015 m), so contacts land on the tool and its
+#: force sensor measures them.
+TOOL_RADIUS = 0.02
 
 
 @dataclass(frozen=True)
@@ -201,11 +204,13 @@ def _add_hand_or_tool(spec: mujoco.MjSpec, prefix: str, name: str, mass: float,
         return site_name, sensor_name, body
     parent = tip.parent
     body = parent.add_body(name=prefix + name, pos=tip.pos, quat=tip.quat)
-    if mass > 0:
-        body.mass = mass
-        body.inertia = [1e-6, 1e-6, 1e-6]
-        body.ipos = [0.0, 0.0, 0.0]  # MjsBody's unset ipos compiles to pos: COM off the tip
-        body.explicitinertial = True
+    # An explicit inertial at the body origin in every case: MjsBody's unset ipos compiles to
+    # its pos, and xfrc_applied acts at the COM, so the operator's (or environment's) force
+    # would act past the tip and add an unmeasured moment on rotary arms.
+    body.mass = max(mass, 0.0)
+    body.inertia = [1e-6, 1e-6, 1e-6] if mass > 0 else [0.0, 0.0, 0.0]
+    body.ipos = [0.0, 0.0, 0.0]
+    body.explicitinertial = True
     site_name = prefix + name + "_site"
     body.add_site(name=site_name, size=[0.004, 0, 0])
     if collision:

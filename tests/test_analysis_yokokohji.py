@@ -143,7 +143,7 @@ def test_closed_loop_stability_of_the_two_gain_readings():
     # The OCR'd gains ("local" velocity damping) make force reflection and the force-reflecting
     # servo unstable with object 2 (roots with Re s = +0.046 and +0.003 1/s), although Sec. VI-D
     # simulates the force-reflecting servo on object 2; with the velocity-error servo
-    # ("relative", the default) every scheme is stable with every load.
+    # ("relative"; the default is the printed "local") every scheme is stable with every load.
     def max_re(name, velocity, load):
         m = yokokohji_scheme(name, **PLANT, velocity=velocity)
         zl = load if isinstance(load, str) else (load.m, load.b, load.k)

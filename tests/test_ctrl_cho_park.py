@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from teleop_sim.analysis import cho_park_hybrid
+from teleop_sim.analysis import TABLE2_COMMON, TABLE2_STABLE, TABLE2_UNSTABLE, cho_park_hybrid
 from teleop_sim.controllers.cho_park import TABLE2, ChoParkParams, Plant1DOF, two_port
 from teleop_sim.errors import ScenarioError
 from teleop_sim.loop import run
@@ -164,6 +164,16 @@ def test_rotary_master_linear_slave_settles_at_the_two_port_static_solution() ->
     # the master is a rotary joint: 0.22 rad, the slave 4 mm (k_p = 0.1 m/rad in between)
     assert 0.2 < r["master.q"][-1, 0] < 0.25 and 0.003 < r["slave.q"][-1, 0] < 0.005
     assert r.metrics["std_tracking_error"] > 0  # J uses pair.position_scale = k_p
+
+
+def test_table2_matches_the_analysis_constants() -> None:
+    for name, slave in (("stable", TABLE2_STABLE), ("unstable", TABLE2_UNSTABLE)):
+        c = TABLE2[name]
+        assert (c["k_p"], c["k_f"]) == (TABLE2_COMMON["k_p"], TABLE2_COMMON["k_f"])
+        for side, imp, src in (("m", c["master_impedance"], TABLE2_COMMON),
+                               ("s", c["slave_impedance"], slave)):
+            assert (imp["mass"], imp["damping"], imp["stiffness"]) == (
+                src[f"mbar_{side}"], src[f"bbar_{side}"], src[f"kbar_{side}"])
 
 
 def test_two_port_is_eq9_with_exact_plant_model() -> None:

@@ -206,11 +206,6 @@ def test_operator_force_channel_steady_drift() -> None:
     _check_drift(v_want, r)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "runtime: the massless slave tool body gets body_ipos = (0.2, 0, 0), so the programmed force "
-    "(xfrc_applied, applied at the body's COM) acts 0.2 m past the tip and adds a moment the "
-    "tip force sensor does not see; remove this marker when sites.py gives the tool an explicit "
-    "inertial at the tip"))
 def test_environment_force_channel_steady_drift() -> None:
     """F_e channels of (22): operator −2 N, environment +1 N on the tool (F_e = −1 N)."""
     v_want, r = _steady_drift(-2.0, 1.0)

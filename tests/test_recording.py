@@ -7,6 +7,7 @@ import json
 import socket
 import subprocess
 import time
+import types
 from pathlib import Path
 
 import numpy as np
@@ -377,7 +378,8 @@ def test_cli_spawn_without_display_exits_2_and_keeps_results(tmp_path, capsys,
     for var in ("DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET"):
         monkeypatch.delenv(var, raising=False)
     monkeypatch.setattr(recmod, "DEFAULT_PORT", _free_port())  # never reuse a running viewer
-    monkeypatch.setattr(recmod.sys, "platform", "linux")
+    # the display check is the X11/Wayland one on every OS (only this module's view of sys)
+    monkeypatch.setattr(recmod, "sys", types.SimpleNamespace(platform="linux"))
     code = main(["run", str(_short_scenario(tmp_path)), "--out", str(tmp_path / "o"),
                  "--rerun", "spawn", "--quiet"])
     assert code == 2

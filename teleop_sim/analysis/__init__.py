@@ -39,16 +39,6 @@ from .delgado import (
     delgado_scheme_gains,
     kao_rantzer_phi,
 )
-from .figures import (
-    plot_bode_hg,
-    plot_cho_fstar,
-    plot_delgado_gamma_map,
-    plot_delgado_mu,
-    plot_imaida_condition,
-    plot_maneuverability,
-    write_figures,
-    write_scenario_figures,
-)
 from .imaida import (
     imaida_condition_15,
     imaida_condition_16,
@@ -171,3 +161,17 @@ __all__ = [
     "yokokohji_scattering",
     "yokokohji_scheme",
 ]
+
+_FIGURES = {"plot_bode_hg", "plot_cho_fstar", "plot_delgado_gamma_map", "plot_delgado_mu",
+            "plot_imaida_condition", "plot_maneuverability", "write_figures",
+            "write_scenario_figures"}
+
+
+def __getattr__(name: str):
+    # The figure writers import matplotlib (~0.35 s): load them on first use only, so that
+    # importing the analysis (every controller family does) stays cheap.
+    if name in _FIGURES:
+        from . import figures
+
+        return getattr(figures, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -182,13 +182,16 @@ def yokokohji_preset(name: str, **kw: float | str) -> dict[str, float]:
     ``force_reflecting_servo`` (kp, kv, kfm=2.5, kfs=3.5, velocity): K_mfm = kfm, K_mfs = kfs,
     K_spm = K_sps = kp, K'_spm = K'_sps = kv (also Case 1 of Sec. VI-D).
 
-    ``velocity="relative"`` (default) is the servo on the velocity *error* written above. The
-    OCR'd text lists only K'_mpm = −50 and K'_sps = 50 (``velocity="local"``: damping of each
-    arm on its own velocity). With that literal reading the force-reflection and
+    ``velocity="relative"`` is the servo on the velocity *error* written above. The OCR'd text
+    lists only K'_mpm = −50 and K'_sps = 50 (``velocity="local"``, the default: damping of each
+    arm on its own velocity) — the reading that reproduces Fig. 8's torques (case 1
+    max|τ_m| = 18.6 N vs the paper's 18.78; the relative reading gives 14.1 N), and the one the
+    ``yokokohji`` controller uses by default. With that literal reading the force-reflection and
     force-reflecting-servo schemes are unstable against object 2 (closed-loop poles at
     Re s = +0.046 and +0.003 1/s with the Sec. IV-B operator), yet Sec. VI-D simulates the
-    force-reflecting servo on object 2 as stable, so the dropped K'_spm (and K'_mps) terms are
-    taken to be there. The orderings of Fig. 4 hold under both readings.
+    force-reflecting servo on object 2 as stable: the growth is so slow (time constants of 20 s
+    and 300 s) that a 1-2 s simulation cannot show it. The orderings of Fig. 4 hold under both
+    readings.
     ``ideal_coupling`` (65)-(66) (k1, k2, k_mf=0, k_sf=0, and the arm model m_m, b_m, m_s, b_s).
     ``intervening_impedance`` (70)-(71): as ideal_coupling plus m_hat, b_hat, c_hat, lam.
 
@@ -203,7 +206,7 @@ def yokokohji_preset(name: str, **kw: float | str) -> dict[str, float]:
                    "force_reflecting_servo": {"kp", "kv", "kfm", "kfs", "velocity"}}[name]
         _only(name, kw, allowed)
         kp, kv = v.real("kp", kw.get("kp", 400.0)), v.real("kv", kw.get("kv", 50.0))
-        rel = v.one_of("velocity", kw.get("velocity", "relative"), ("relative", "local"))
+        rel = v.one_of("velocity", kw.get("velocity", "local"), ("relative", "local"))
         rel_kv = kv if rel == "relative" else 0.0
         slave = {"K_spm": kp, "K_sps": kp, "Kv_spm": rel_kv, "Kv_sps": kv}
         if name == "position_servo":

@@ -41,17 +41,19 @@ master, (r_m − 1) m_hand/(m_m + m_hand) < 1 is needed for that sampled feedbac
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 from pydantic import Field
 
-from ..analysis.cho_park import TABLE2_COMMON, TABLE2_STABLE, TABLE2_UNSTABLE, cho_park
-from ..analysis.model import LinearTeleoperator
 from ..config import ConfigModel
 from ..errors import ConfigError
 from .base import ControllerPair, Layout, PairContext, SiteContext, SiteController
 from .registry import register
+
+if TYPE_CHECKING:  # the analysis package imports matplotlib: loaded only when a two-port is built
+    from ..analysis.model import LinearTeleoperator
 
 
 class DesiredImpedance(ConfigModel):
@@ -88,18 +90,14 @@ class ChoParkParams(ConfigModel):
         None, description="slave plant m_s, b_s used in eq. 7; default: the arm's own model")
 
 
-def _imp(d: dict[str, float], side: str) -> dict[str, float]:
-    return {"mass": d[f"mbar_{side}"], "damping": d[f"bbar_{side}"],
-            "stiffness": d[f"kbar_{side}"]}
-
-
-#: Cho & Park Table 2 as ``[controller]`` tables (from :mod:`teleop_sim.analysis.cho_park`):
-#: ``TABLE2["stable"]`` / ``TABLE2["unstable"]`` with kind, k_p, k_f and both impedances.
+#: Cho & Park Table 2 as ``[controller]`` tables: ``TABLE2["stable"]`` / ``TABLE2["unstable"]``
+#: (the same numbers as :data:`teleop_sim.analysis.cho_park.TABLE2_STABLE` etc.; T_max = 1.5 s).
 TABLE2 = {
-    name: {"kind": "impedance_loopback", "k_p": TABLE2_COMMON["k_p"],
-           "k_f": TABLE2_COMMON["k_f"], "master_impedance": _imp(TABLE2_COMMON, "m"),
-           "slave_impedance": _imp(slave, "s")}
-    for name, slave in (("stable", TABLE2_STABLE), ("unstable", TABLE2_UNSTABLE))
+    name: {"kind": "impedance_loopback", "k_p": 0.1, "k_f": 0.05,
+           "master_impedance": {"mass": 0.02, "damping": 0.05, "stiffness": 0.04},
+           "slave_impedance": slave}
+    for name, slave in (("stable", {"mass": 0.09, "damping": 5.50, "stiffness": 45.0}),
+                        ("unstable", {"mass": 0.09, "damping": 3.73, "stiffness": 80.0}))
 }
 
 
@@ -285,6 +283,9 @@ def two_port(params: ChoParkParams, plant: Plant1DOF | None = None, T1: float = 
             − m_s k_p e1 [(b̄_s/m̄_s − b̄_m/m̄_m) + (k̄_s/m̄_s − k̄_m/m̄_m)/s] I1
             − (m_s/m̄_m) k_p e1 V1 + (r_s + (m_s/m̄_m) k_p k_f e1 e2) V2 = 0
     """
+    from ..analysis.cho_park import cho_park
+    from ..analysis.model import LinearTeleoperator
+
     mi, si = params.master_impedance, params.slave_impedance
     if use_analysis:
         kw: dict[str, float] = {}

@@ -57,18 +57,19 @@ direction of the force; elsewhere the compensation only approximates the linear 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from pydantic import Field, PrivateAttr, model_validator
 
-from ..analysis.delgado import delgado_4c, delgado_scheme_gains
-from ..analysis.model import LinearTeleoperator
 from ..config import ConfigModel
 from ..errors import ConfigError
 from .base import ControllerPair, Layout, PairContext, SiteContext, SiteController
 from .cho_park import JointForce
 from .registry import register
+
+if TYPE_CHECKING:  # the analysis package imports matplotlib: loaded only when a two-port is built
+    from ..analysis.model import LinearTeleoperator
 
 Preset = Literal["PE", "FP", "PF", "3C-i", "3C-ii", "gamma-4C", "custom"]
 POSITION_GAINS = ("C_m", "C_s", "C1", "C4")
@@ -123,6 +124,8 @@ class FourChannelParams(ConfigModel):
             base = {"C1": 0.0, "C2": 0.0, "C3": 0.0, "C4": 0.0, "C5": self.K_prime,
                     "C6": self.K_prime, "C_m": self.K, "C_s": self.K}
         else:
+            from ..analysis.delgado import delgado_scheme_gains
+
             if self.preset == "gamma-4C" and self.gamma is None:
                 raise ValueError("preset 'gamma-4C' needs gamma > 1 (Table 1 uses 1.07)")
             base = delgado_scheme_gains(self.preset, K=self.K, gamma=self.gamma,
@@ -296,6 +299,9 @@ def two_port(params: FourChannelParams, plant: Plant, T1: float = 0.0, T2: float
         external: (P_m + C_m) X_m + C_4 e2 X_s = (1 + C_6) F_h − C_2 e2 F_e
                   (P_s + C_s) X_s − C_1 e1 X_m = (1 + C_5) F_e + C_3 e1 F_h
     """
+    from ..analysis.delgado import delgado_4c
+    from ..analysis.model import LinearTeleoperator
+
     g = params.gains
     ms = plant.M_m if plant.M_s is None else plant.M_s
     bs = plant.B_m if plant.B_s is None else plant.B_s

@@ -35,15 +35,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from pydantic import Field
 
-from ..analysis.twoport import TwoPort
 from ..config import ConfigModel
 from ..errors import ConfigError
 from .base import ControllerPair, Layout, PairContext, SiteContext, SiteController
 from .registry import register
+
+if TYPE_CHECKING:  # the analysis package imports matplotlib: loaded only when a two-port is built
+    from ..analysis.twoport import TwoPort
 
 
 class WaveParams(ConfigModel):
@@ -261,6 +264,8 @@ class WaveTwoPort:
 
     def two_port(self, w: np.ndarray) -> TwoPort:
         """The two-port sampled at ``w`` (rad/s, 1-D, every ω > 0)."""
+        from ..analysis.twoport import TwoPort
+
         wg = np.asarray(w, dtype=float)
         return TwoPort(wg, self.kernel_fn(1j * wg))  # type: ignore[operator]
 
