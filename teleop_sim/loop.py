@@ -166,6 +166,7 @@ class Simulation:
         op = self.operator
         joint_space = sc.operator.space == "joint"
         perception = self._perception()
+        mujoco.mj_forward(m, d)  # kinematics of the initial state for the hand's rest point
         op.reset(perception.master_x.copy())
         hand_force = d.xfrc_applied[mv.body, :3]
         tool_force = d.xfrc_applied[sv.body, :3]
@@ -309,7 +310,13 @@ class Simulation:
 
 
 class LoopPerception(Perception):
-    """The loop's :class:`~teleop_sim.operator.Perception`, filled in place every tick."""
+    """The loop's :class:`~teleop_sim.operator.Perception`, filled in place every tick.
+
+    In task space the master's position and velocity are views of ``site_xpos`` and of the
+    ``tip_vel`` sensor (the master's base is the world origin, and both are current after
+    ``mj_step1``), so they cost nothing per tick; the slave (vision) needs its base offset
+    subtracted, the felt force a rotation.
+    """
 
     needs_force: bool = True
 
@@ -320,26 +327,25 @@ class LoopPerception(Perception):
             master_x, master_xd = mv.q, mv.qd
             master_f = np.zeros(mv.n)
         else:
-            master_x, master_xd, master_f = np.zeros(2), np.zeros(2), np.zeros(2)
+            if np.any(mv.base != 0):
+                raise ValueError("the master's base must be the world origin")
+            d = world.data
+            master_x = d.site_xpos[mv.tip_site, :2]
+            master_xd = d.sensordata[mv.vel_adr:mv.vel_adr + 2]
+            master_f = np.zeros(2)
         slave_dim = mv.n if space == "joint" else 2  # the slave seen in the operator's space
         p = cls(t=0.0, master_x=master_x, master_xd=master_xd, master_f=master_f,
                 slave_x=np.zeros(slave_dim) if vision else None)
         p.needs_force = needs_force
+        p._slave_tip = world.data.site_xpos[sv.tip_site, :2]
+        p._slave_base = sv.base[:2].copy()
         if space != "joint":
             p.update_task(mv, sv)
         return p
 
     def update_task(self, mv, sv) -> None:
-        tip = mv.tip_position()
-        self.master_x[0] = tip[0]
-        self.master_x[1] = tip[1]
-        vel = mv.tip_velocity()
-        self.master_xd[0] = vel[0]
-        self.master_xd[1] = vel[1]
         if self.slave_x is not None:
-            st = sv.tip_position()
-            self.slave_x[0] = st[0]
-            self.slave_x[1] = st[1]
+            np.subtract(self._slave_tip, self._slave_base, out=self.slave_x)
 
     def update_force(self, mv, joint_space: bool) -> None:
         # what the operator feels: the force the master exerts on the hand (Perception's

@@ -142,7 +142,7 @@ def test_imaida_appb_rigid_wall_shows_no_significant_difference(rigid: str, elas
     # construction (0.1001 vs 0.11 m), so the fluctuation is compared about each static value.
     # "Not significant" = within a factor 4/3 (the operator and wall damping of Fig. 23 change
     # it by a factor 3-4, next test), the ring frequency within 10 %. Measured ratios rigid /
-    # elastic: overshoot 0.97 (A), 0.89 (B); peak-to-peak 1.07, 0.85; frequency 1.05, 1.06.
+    # elastic: overshoot 0.97 (A), 0.89 (B); peak-to-peak 1.07, 0.85; frequency 1.05, 1.05.
     r = _wall_fluctuation(shipped(rigid), 1.0 * (1 / 10000 + 1 / 10))
     e = _wall_fluctuation(shipped(elastic), 1.0 * (1 / 100 + 1 / 10))
     for key in ("overshoot", "ptp"):
@@ -177,23 +177,26 @@ def test_imaida_exp_type_b_moves_faster_in_free_motion() -> None:
 def test_imaida_exp_motor_command_fluctuates_less_with_type_b() -> None:
     # Sec. 4.2 / Fig. 12: "the motor command fluctuation in free motion is less with a type B
     # controller". Standard deviation of the master motor torque once moving (5-16 s):
-    # measured 0.226 N·m (A, it rings on the edge of (18)) and 0.035 N·m (B).
+    # measured 0.228 N·m (A, it rings on the edge of (18)) and 0.016 N·m (B).
     sa = window(shipped("imaida_exp1dof_case1"), "master.tau", 0, 5, 16).std()
     sb = window(shipped("imaida_exp1dof_case2"), "master.tau", 0, 5, 16).std()
     assert sb < sa
 
 
-@pytest.mark.parametrize("signal", ["slave.q", "master.q"])
-def test_imaida_exp_overshoot_at_the_cord_is_smaller_with_type_b(signal: str) -> None:
+@pytest.mark.parametrize("reading", ["slave.q", "master.q", "contact_overshoot"])
+def test_imaida_exp_overshoot_at_the_cord_is_smaller_with_type_b(reading: str) -> None:
     # Sec. 4.2 / Fig. 10(b): "overshoot of the arm position at the moment of wall contact is
-    # observed. The overshoot is smaller with controller type B than type A." Overshoot = peak
-    # minus the position the arm comes to rest at (10-12 s). Measured, slave: 20.3 mrad (A),
-    # 18.9 mrad (B); master: 108.8 and 103.6 mrad. The margin is small (5-7 %): see
-    # docs_tmp/imaida_notes.md.
+    # observed. The overshoot is smaller with controller type B than type A." Position overshoot
+    # = peak minus the position the arm comes to rest at (10-12 s); the metric
+    # contact_overshoot is the same on the cord force, relative to its final value. Measured,
+    # slave: 20.3 mrad (A), 18.9 mrad (B); master: 108.8, 103.6 mrad; cord force: 0.744, 0.683.
+    # The margin is small (5-8 %): see docs_tmp/imaida_notes.md.
     def overshoot(name: str) -> float:
         result = shipped(name)
-        return float(window(result, signal, 0, 1, 12).max()
-                     - window(result, signal, 0, 10, 12).mean())
+        if reading == "contact_overshoot":
+            return result.metrics["contact_overshoot"]
+        return float(window(result, reading, 0, 1, 12).max()
+                     - window(result, reading, 0, 10, 12).mean())
 
     assert overshoot("imaida_exp1dof_case4") < overshoot("imaida_exp1dof_case3")
 
