@@ -43,6 +43,21 @@ def scenario_dict(**changes: Any) -> dict[str, Any]:
     return data
 
 
+def indented_block_after(doc: str, marker: str) -> str:
+    """The indented literal block following the line of ``doc`` that contains ``marker``.
+
+    Tests parse the TOML examples in module docstrings with it, so the docs cannot drift.
+    """
+    lines = doc.splitlines()
+    start = next(i for i, line in enumerate(lines) if marker in line) + 1
+    block: list[str] = []
+    for line in lines[start:]:
+        if line.strip() and not line.startswith("    "):
+            break
+        block.append(line[4:])
+    return "\n".join(block)
+
+
 @pytest.fixture
 def repo() -> Path:
     return REPO

@@ -20,6 +20,8 @@ from teleop_sim.channel import (
 )
 from teleop_sim.errors import ConfigError
 
+from .conftest import indented_block_after
+
 DATA = Path(__file__).parent / "data"
 DT = 0.001
 LINE = TypeAdapter(LineConfig)
@@ -554,24 +556,12 @@ def test_cost_per_tick_does_not_grow_with_delay() -> None:
     assert cost_long < 3.0 * cost_short
 
 
-def _indented_block_after(doc: str, marker: str) -> str:
-    """The indented literal block following the line that contains ``marker``."""
-    lines = doc.splitlines()
-    start = next(i for i, line in enumerate(lines) if marker in line) + 1
-    block: list[str] = []
-    for line in lines[start:]:
-        if line.strip() and not line.startswith("    "):
-            break
-        block.append(line[4:])
-    return "\n".join(block)
-
-
 def test_module_docstring_example_is_a_valid_channel_table() -> None:
     import tomllib
 
     import teleop_sim.channel as channel
 
-    data = tomllib.loads(_indented_block_after(channel.__doc__, "Example (TOML 1.0"))
+    data = tomllib.loads(indented_block_after(channel.__doc__, "Example (TOML 1.0"))
     cfg = ChannelConfig.model_validate(data["channel"])
     assert cfg.timing == "packet" and cfg.backward.loss is not None
 

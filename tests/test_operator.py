@@ -21,6 +21,8 @@ from teleop_sim.operator import (
     profile_values,
 )
 
+from .conftest import indented_block_after
+
 DATA = Path(__file__).parent / "data"
 DT = 0.001
 PROFILES = TypeAdapter(list[ForceProfileConfig])
@@ -504,25 +506,13 @@ def test_led_reaching_with_vision_cycles_and_reaches_each_led() -> None:
     assert max(end_errors) < 0.01
 
 
-def _indented_block_after(doc: str, marker: str) -> str:
-    """The indented literal block following the line that contains ``marker``."""
-    lines = doc.splitlines()
-    start = next(i for i, line in enumerate(lines) if marker in line) + 1
-    block: list[str] = []
-    for line in lines[start:]:
-        if line.strip() and not line.startswith("    "):
-            break
-        block.append(line[4:])
-    return "\n".join(block)
-
-
 def test_docstring_examples_are_valid_operator_tables() -> None:
     import teleop_sim.operator as operator
     import teleop_sim.operator.task as task
 
-    shape = tomllib.loads(_indented_block_after(operator.__doc__, "TOML shape::"))
+    shape = tomllib.loads(indented_block_after(operator.__doc__, "TOML shape::"))
     Operator(OperatorConfig.model_validate(shape["operator"]), dim=1, dt=DT, n_ticks=10)
-    example = tomllib.loads(_indented_block_after(task.__doc__, "hole is at smaller x)::"))
+    example = tomllib.loads(indented_block_after(task.__doc__, "hole is at smaller x)::"))
     cfg = OperatorConfig.model_validate({"space": "task", **example["operator"]})
     op = Operator(cfg, dim=2, dt=DT, n_ticks=10)
     assert op.phase_names == ["reach_wall", "trace_wall", "insert", "done"]
