@@ -255,6 +255,12 @@ class _Phase:
     guards: list[_Guard]
     done: bool
     has_law: bool
+    # the same vectors as tuples of floats, for the per-tick law
+    force_t: tuple[float, ...] = ()
+    target_t: tuple[float, ...] = ()
+    stiffness_t: tuple[float, ...] = ()
+    velocity_t: tuple[float, ...] = ()
+    damping_t: tuple[float, ...] = ()
 
 
 def _vector(value: list[float] | None, dim: int, default: float, what: str) -> np.ndarray:
@@ -317,12 +323,18 @@ class TaskRunner:
                     guards=guards,
                     done=p.done,
                     has_law=bool(np.any(stiffness > 0) or np.any(damping > 0)),
+                    force_t=tuple((np.zeros(dim) if force is None else force).tolist()),
+                    target_t=tuple(goal.tolist()) if goal is not None else (),
+                    stiffness_t=tuple(stiffness.tolist()),
+                    velocity_t=tuple(_vector(p.velocity, dim, 0.0, f"{where} velocity").tolist()),
+                    damping_t=tuple(damping.tolist()),
                 )
             )
         self._seen = np.zeros(dim)
         self._law = np.zeros(dim)
         self._tmp = np.zeros(dim)
         self._anchor = np.zeros(dim)
+        self._anchor_t: list[float] = [0.0] * dim
         self.reset()
 
     def reset(self) -> None:
@@ -404,34 +416,35 @@ class TaskRunner:
                 return
 
     def step(self, k: int, perception, out: np.ndarray) -> None:
-        """Advance the phase at tick k and write the task muscle force into ``out`` (dim,)."""
+        """Advance the phase at tick k and write the task muscle force into ``out`` (dim,).
+
+        The law is evaluated on Python floats: for the 1-3 components of an operator that is
+        several times cheaper than numpy arithmetic on tiny arrays, and this runs every tick.
+        """
         self._advance(k, perception)
         phase = self._phases[self.index]
-        if phase.force is not None:
-            out[:] = phase.force
-        else:
-            out.fill(0.0)
+        force = phase.force_t
         if not phase.has_law:
+            out[:] = force
             return
-        law, tmp = self._law, self._tmp
+        xd = perception.master_xd.tolist()
         if phase.target is not None:
-            ref = self._slave_seen(perception) if phase.track_slave else perception.master_x
+            ref_arr = self._slave_seen(perception) if phase.track_slave else perception.master_x
+            ref = ref_arr.tolist()
             if self._need_anchor:
                 self._anchor[:] = ref
+                self._anchor_t = ref
                 self._need_anchor = False
-            if phase.relative:
-                np.add(self._anchor, phase.target, out=law)
-            else:
-                law[:] = phase.target
-            law -= ref
-            law *= phase.stiffness
+            goal = ([a + g for a, g in zip(self._anchor_t, phase.target_t, strict=True)]
+                    if phase.relative else phase.target_t)
+            law = [c * (g - r) for c, g, r in zip(phase.stiffness_t, goal, ref, strict=True)]
         else:
-            law.fill(0.0)
-        np.subtract(phase.velocity, perception.master_xd, out=tmp)
-        tmp *= phase.damping
-        law += tmp
+            law = [0.0] * self.dim
+        law = [u + b * (v - x)
+               for u, b, v, x in zip(law, phase.damping_t, phase.velocity_t, xd, strict=True)]
         if math.isfinite(phase.max_force):
-            norm = float(np.sqrt(np.dot(law, law)))
+            norm = math.sqrt(sum(u * u for u in law))
             if norm > phase.max_force:
-                law *= phase.max_force / norm
-        out += law
+                scale = phase.max_force / norm
+                law = [u * scale for u in law]
+        out[:] = [f + u for f, u in zip(force, law, strict=True)]
