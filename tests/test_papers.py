@@ -13,15 +13,14 @@ Sections: Imaida & Senda. (Other papers append their own sections below, in the 
 from __future__ import annotations
 
 from functools import cache
-from typing import Any
 
 import numpy as np
 import pytest
 
-from teleop_sim.analysis import analyze_linear, imaida_pd
+from teleop_sim.analysis import analyze_scenario
 from teleop_sim.loop import run
 from teleop_sim.result import Result
-from teleop_sim.scenario import Scenario, load_scenario
+from teleop_sim.scenario import load_scenario
 
 from .conftest import REPO
 
@@ -54,42 +53,33 @@ def dominant_frequency(x: np.ndarray, dt: float) -> float:
 # only (D2 = 0), Type B = grounded + relative damping.
 # =============================================================================================
 
-IMAIDA_H11_DC = {"imaida_sim_case1": 2.0, "imaida_sim_case2": 1.04,  # Sec. 3.1, Fig. 6
-                 "imaida_sim_case3": 2.0, "imaida_sim_case4": 1.04}
+# The 1-DOF cases: Type A (D2 = 0) and Type B share K = 10 and T = 0.05 s in Secs. 3, 4 and
+# App. B (linear units on the linear rig, rotary on the planar arm's shoulder), so |h11(0)| is
+# 2.0 and 1.04 in all of them.
+IMAIDA_1DOF = [
+    *(f"imaida_sim_case{i}" for i in range(1, 5)),
+    "imaida_appb_rigid_wall_a", "imaida_appb_rigid_wall_b",
+    "imaida_appb_damped_a", "imaida_appb_damped_b",
+    *(f"imaida_exp1dof_case{i}" for i in range(1, 5)),
+]
 
 
-def imaida_linear_model(scenario: Scenario) -> Any:
-    """The linear two-port (eq. 21) of a 1-DOF ``pd`` scenario on the linear_1dof rig.
-
-    Read from the file itself: arm masses and viscous coefficients from ``[master]``/``[slave]``
-    params, gains from ``[controller]``, the constant delays from ``[channel]``.
-    (``teleop_sim.analysis.analyze_scenario`` would do this mapping, but its
-    ``scenario_map`` module does not exist yet.)
-    """
-    assert scenario.master.arm == scenario.slave.arm == "linear_1dof"
-    c = scenario.controller
-    assert c["kind"] == "pd"
-    delays = [getattr(scenario.channel, line) for line in ("forward", "backward")]
-    assert all(d.kind == "constant" for d in delays)
-    return imaida_pd(
-        m_m=scenario.master.params["mass"], m_s=scenario.slave.params["mass"],
-        b_m=scenario.master.params.get("damping", 0.0),
-        b_s=scenario.slave.params.get("damping", 0.0),
-        K=c["K"], D1=c.get("D1", 0.0), D2=c.get("D2", 0.0),
-        T1=delays[0].delay, T2=delays[1].delay,
-    )
-
-
-@pytest.mark.parametrize("name", sorted(IMAIDA_H11_DC))
-def test_imaida_h11_at_dc_of_the_simulation_cases(name: str) -> None:
+@pytest.mark.parametrize("name", IMAIDA_1DOF)
+def test_imaida_analysis_of_the_1dof_cases(name: str) -> None:
     # Sec. 3.1: "The magnitude of h11 at ω → 0 is 2.0 with a type A controller, while it is 1.04
     # with a type B controller." Closed form (Table 2) D1m + D1s + K (T1 + T2): exact in floats
-    # up to rounding (1e-12); the sampled |h11(j 1e-4)| differs from it by O(ω²) ~ 1e-8.
-    model = imaida_linear_model(load_scenario(REPO / "scenarios" / f"{name}.toml"))
-    expected = IMAIDA_H11_DC[name]
-    assert analyze_linear(model)["h11_dc"] == pytest.approx(expected, rel=1e-12)
-    h11 = abs(model.hybrid(np.array([1e-4]))[0, 0, 0])
-    assert h11 == pytest.approx(expected, rel=1e-6)
+    # up to rounding (1e-12); the sampled |h11(j·1e-4)| differs from it by O(ω²) ~ 1e-8.
+    # Sec. 3.1 designs both to be stable: Type A meets (18) with equality, Type B meets (24)
+    # (D1 = 0.02 >= D1_min = 0.0141), and Llewellyn's criteria hold on the analysis grid.
+    from teleop_sim.analysis.scenario_map import model_from_scenario
+
+    scenario = load_scenario(REPO / "scenarios" / f"{name}.toml")
+    expected = 1.04 if scenario.controller["D2"] > 0 else 2.0
+    report = analyze_scenario(scenario)
+    assert report["h11_dc"] == pytest.approx(expected, rel=1e-12)
+    assert report["imaida_24_satisfied"] and report["llewellyn_stable"]
+    model, _ = model_from_scenario(scenario)
+    assert abs(model.hybrid(np.array([1e-4]))[0, 0, 0]) == pytest.approx(expected, rel=1e-6)
 
 
 def test_imaida_sim_type_b_moves_the_held_mass_faster() -> None:
@@ -190,7 +180,8 @@ def test_imaida_exp_overshoot_at_the_cord_is_smaller_with_type_b(reading: str) -
     # = peak minus the position the arm comes to rest at (10-12 s); the metric
     # contact_overshoot is the same on the cord force, relative to its final value. Measured,
     # slave: 20.3 mrad (A), 18.9 mrad (B); master: 108.8, 103.6 mrad; cord force: 0.744, 0.683.
-    # The margin is small (5-8 %): see docs_tmp/imaida_notes.md.
+    # The margin is small (5-8 %), and with a slack gap before the cord tightens (not in the
+    # paper) it is not robust: 0.05 rad of slack gives 38.8 (A) vs 39.2 (B) mrad.
     def overshoot(name: str) -> float:
         result = shipped(name)
         if reading == "contact_overshoot":
@@ -278,7 +269,7 @@ def test_imaida_peg_vision_completes_sooner(with_vision: int, without: int) -> N
         "vision: the coupling's deflection that transmits the operator's 3 N press (3.5-3.8 mm "
         "at the wall, 9 mm at the bottom) is about the same for both types and dominates the "
         "mean; the trace speeds are alike (2.2 / 2.4 cm/s, the operator servoes its speed); "
-        "see docs_tmp/imaida_notes.md"))),
+        "with vision B is smaller"))),
 ], ids=["vision", "no_vision"])
 def test_imaida_peg_type_b_tracks_position_better(a: int, b: int) -> None:
     # Fig. 15: "The position tracking performance is better with a type B controller than a
@@ -294,7 +285,7 @@ def test_imaida_peg_type_b_tracks_position_better(a: int, b: int) -> None:
         "6.00 mm (B) without vision: while the dipped peg is held on the far edge by the "
         "operator's -x push (2.4-2.7 s until it feels the stop) both deviate ~8 mm; after that "
         "B is smaller (4.3 vs 4.8 mm) but its insertion is shorter, so the equal part weighs "
-        "more; see docs_tmp/imaida_notes.md"))),
+        "more"))),
 ], ids=["vision", "no_vision"])
 def test_imaida_peg_type_b_x_deviation_during_insertion_is_smaller(a: int, b: int) -> None:
     # Sec. 5.2: "The position difference in x direction during the peg insertion is smaller

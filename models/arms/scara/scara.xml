@@ -37,7 +37,7 @@
           <!-- Izz + m lc^2 = 0.1124 + 5.5 * 0.28^2 = 0.5436 kg m^2 = 6.04 kg * (0.3 m)^2 -->
           <inertial pos="0.28 0 0" mass="5.5" diaginertia="0.01 0.1124 0.1124"/>
           <geom name="link2_visual" class="visual" type="capsule" fromto="0 0 0 0.3 0 0" size="0.02" rgba="0.8 0.6 0.3 1"/>
-          <geom name="link2_collision" class="collision" type="capsule" fromto="0 0 0 0.3 0 0" size="0.02"/>
+          <geom name="link2_collision" class="collision" type="capsule" fromto="0 0 0 0.3 0 0" size="0.015"/>
           <site name="tip" pos="0.3 0 0"/>
         </body>
       </body>
