@@ -299,3 +299,10 @@ def test_imaida_peg_type_b_motor_command_deviation_is_smaller(a: int, b: int) ->
     # Fig. 20: "The error during the task is smaller with a type B controller than a type A
     # controller." Measured 0.54 / 0.45 N·m with vision, 0.50 / 0.37 N·m without.
     assert peg(b)["motor_command_deviation"] < peg(a)["motor_command_deviation"]
+
+
+# ---------------------------------------------------------------------------------------------
+# Yokokohji & Yoshikawa, Do & Namerikawa, Cho & Park, Delgado et al.: one module per pair of
+# papers (written alongside their scenario files), collected here so that every comparison
+# claim lives in test_papers.
+from .paper_claims_yokokohji_do import *  # noqa: E402, F403

@@ -36,6 +36,16 @@ REQUIRED = [
     "imaida_appb_damped_a", "imaida_appb_damped_b",
     *(f"imaida_exp1dof_case{i}" for i in range(1, 5)),
     *(f"imaida_peg_case{i}" for i in range(1, 5)),
+    "cho_park_unstable", "cho_park_stable",
+    "do_namerikawa_free", "do_namerikawa_contact",
+    *(f"delgado_{c}" for c in ("sine_pe", "sine_3ci", "sine_3cii", "sine_g4c", "zero_pe",
+                               "zero_g4c", "ramp_pe", "ramp_g4c", "mismatch_g4c", "local_delay",
+                               "internet")),
+    *(f"yokokohji_fig8_case{i}" for i in range(1, 4)),
+    "yokokohji_task1_free_conventional", "yokokohji_task1_free_kappa0",
+    "yokokohji_task1_free_kappa08", "yokokohji_task2_plate_conventional",
+    "yokokohji_task2_plate_kappa08", "yokokohji_task3_sponge_conventional",
+    "yokokohji_task3_sponge_kappa08",
 ]
 
 
