@@ -41,7 +41,7 @@ def _check_gain(value: Gain, name: str) -> Gain:
 class HandImpedanceConfig(ConfigModel):
     """Passive hand: mass on the hand body, damping and stiffness about ``rest``."""
 
-    mass: Gain = Field(default=0.0, description="hand mass m_op (kg): a body at the master tip, in either space")
+    mass: Gain = Field(default=0.0, description="hand mass m_op (kg): a body at the master tip")
     damping: Gain = Field(default=0.0, description="b_op (N·s/m, or N·m·s/rad)")
     stiffness: Gain = Field(default=0.0, description="c_op (N/m, or N·m/rad)")
     rest: list[float] | None = Field(
