@@ -182,7 +182,10 @@ class Simulation:
         warn_ids = list(_BAD_WARNINGS)
         warn0 = d.warning.number[warn_ids].sum()
         rec_rx_f, rec_rx_b = rec.rx_forward, rec.rx_backward
-        record_after = rec.record_after_step
+        rec_sensor, rec_qacc, rec_hand = rec.sensordata, rec.qacc, rec.hand_xfrc
+        geometry_every = rec.geometry_every
+        record_geometry = rec.record_geometry
+        sensordata, qacc = d.sensordata, d.qacc
         needs_force = perception.needs_force
         task_space_perception = not joint_space
         vision = perception.slave_x is not None
@@ -224,7 +227,12 @@ class Simulation:
             rec_rx_f[k] = rx_f
             rec_rx_b[k] = rx_b
             step2(m, d)
-            record_after(k, d)
+            # record tick k (RunRecord.record_after_step, inlined: it runs every tick)
+            rec_sensor[k] = sensordata
+            rec_qacc[k] = qacc
+            rec_hand[k] = hand_force
+            if k % geometry_every == 0:
+                record_geometry(k, d)
             for _ in range(substeps - 1):
                 step(m, d)
             vv = float(qvel @ qvel)

@@ -76,14 +76,18 @@ class RunRecord:
         )
 
     def record_after_step(self, k: int, d: mujoco.MjData) -> None:
-        """Copy the buffers of step k (called right after ``mj_step2``)."""
+        """Copy the buffers of step k (right after ``mj_step2``; the loop inlines this)."""
         self.sensordata[k] = d.sensordata
         self.qacc[k] = d.qacc
         self.hand_xfrc[k] = d.xfrc_applied[self.hand_body, :3]
         if k % self.geometry_every == 0:
-            j = k // self.geometry_every
-            self.geom_xpos[j] = d.xpos
-            self.geom_xquat[j] = d.xquat
+            self.record_geometry(k, d)
+
+    def record_geometry(self, k: int, d: mujoco.MjData) -> None:
+        """Body poses of tick k (a multiple of ``geometry_every``) for the 3D scene."""
+        j = k // self.geometry_every
+        self.geom_xpos[j] = d.xpos
+        self.geom_xquat[j] = d.xquat
 
 
 def _quat_rotate(quat: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -191,6 +191,10 @@ class DelayLine:
         self.age[:] = np.where(held >= 0, (ticks - held) * self.dt, np.nan)
         self._out[:] = self._initial
         self._current = -1
+        # Python ints for the per-tick lookups (numpy scalar indexing and comparison cost
+        # several times more than list indexing)
+        self._held_list = held.tolist()
+        self._stamp_list = [-1] * rows
 
     def _packet_schedule(self, ticks: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Fill delay/arrival/held for packet timing; return lags (arrival - send) of packets."""
@@ -244,6 +248,7 @@ class DelayLine:
         row = k % self._rows
         self._ring[row] = payload
         self._stamp[row] = k
+        self._stamp_list[row] = k
 
     def receive(self, k: int) -> np.ndarray:
         """Payload (shape (width,)) of the newest packet by send time arrived by tick k.
@@ -251,11 +256,11 @@ class DelayLine:
         Holds ``initial`` before anything has arrived. Returns the same buffer every tick; it
         is valid until the next receive.
         """
-        j = self.held[k]
+        j = self._held_list[k]
         if j != self._current:
             if j >= 0:
                 row = j % self._rows
-                if self._stamp[row] != j:
+                if self._stamp_list[row] != j:
                     raise RuntimeError(
                         f"delay line: tick {k} needs the packet sent at tick {j}, which was not "
                         "sent (send(k) must be called for every tick, after receive(k))"
