@@ -54,6 +54,32 @@ _BAD_WARNINGS = (
 )
 
 
+def _external_forces(scenario: Scenario, world: World, n_ticks: int,
+                     dt: float) -> tuple[np.ndarray, np.ndarray | None]:
+    """World forces (n_ticks, 3) on the slave's tool, and joint torques to map per tick.
+
+    A list of profiles (or ``space = "task"``) is a tip force in the slave base frame's xy
+    plane. ``space = "joint"`` gives joint torques τ_e; on slide arms JᵀF = τ_e has a constant
+    solution, precomputed here; on rotary arms the loop maps them at each tick's q.
+    """
+    cfg = scenario.slave.external_force
+    t = np.arange(n_ticks) * dt
+    ext = np.zeros((n_ticks, 3))
+    profiles = cfg if isinstance(cfg, list) else cfg.force
+    if not profiles:
+        return ext, None
+    if isinstance(cfg, list) or cfg.space == "task":
+        ext[:, :2] = profile_values(profiles, t, 2, scenario.base_dir)
+        return ext, None
+    view = world.slave
+    tau = profile_values(profiles, t, view.n, scenario.base_dir)
+    if all(jt == int(mujoco.mjtJoint.mjJNT_SLIDE) for jt in view.joint_types):
+        jac = view.tip_jacobian().copy()
+        ext[:] = tau @ (jac @ np.linalg.inv(jac.T @ jac)).T
+        return ext, None
+    return ext, tau
+
+
 def _hand_mass(scenario: Scenario, file: str) -> float:
     """The hand is one rigid body: its mass must be one number (kg)."""
     mass = scenario.operator.impedance.mass
@@ -79,6 +105,7 @@ class Simulation:
     n_ticks: int
     dt: float
     substeps: int
+    external_joint: np.ndarray | None = None  # (n_ticks, n) joint torques, mapped per tick
     events: list[dict] = field(default_factory=list)
 
     @classmethod
@@ -136,12 +163,9 @@ class Simulation:
         dim = world.master.n if scenario.operator.space == "joint" else 2
         operator = Operator(scenario.operator, dim=dim, dt=dt, n_ticks=n_ticks,
                             base_dir=scenario.base_dir)
-        t = np.arange(n_ticks) * dt
-        ext = np.zeros((n_ticks, 3))
-        if scenario.slave.external_force:
-            ext[:, :2] = profile_values(scenario.slave.external_force, t, 2, scenario.base_dir)
+        ext, ext_joint = _external_forces(scenario, world, n_ticks, dt)
         return cls(scenario, world, channel, pair, operator, ext, n_ticks, dt,
-                   meta.substeps)
+                   meta.substeps, ext_joint)
 
     # ----------------------------------------------------------------------------------------
     def run(self, progress: ProgressCallback | None = None) -> Result:
@@ -171,7 +195,9 @@ class Simulation:
         hand_force = d.xfrc_applied[mv.body, :3]
         tool_force = d.xfrc_applied[sv.body, :3]
         ext = self.external_force
-        has_ext = bool(np.any(ext))
+        ext_joint = self.external_joint
+        has_ext = bool(np.any(ext)) and ext_joint is None
+        map_ext = sv.task_to_body_force if ext_joint is not None else None
         env_apply = world.environment.apply if world.environment is not None else None
         push = self._hand_force_mapper()
         hand_table = self._static_hand_forces(push)
@@ -221,6 +247,11 @@ class Simulation:
                     perception.update_force(mv, joint_space)
                 hand_force[:] = push(op_force(k, perception))
             if has_ext:
+                tool_force[:] = ext[k]
+            elif map_ext is not None:
+                # joint-space environment torques on a rotary arm: the tip force with JᵀF = τ
+                # depends on q, so it is mapped here (and kept for the record)
+                ext[k] = map_ext(ext_joint[k])
                 tool_force[:] = ext[k]
             if env_apply is not None:
                 env_apply(d)

@@ -34,7 +34,7 @@ from .channel import ChannelConfig
 from .config import ConfigModel
 from .environments import EnvironmentConfig
 from .errors import ScenarioError, TeleopSimError
-from .operator import ForceProfileConfig, OperatorConfig
+from .operator import ExternalForceConfig, ForceProfileConfig, OperatorConfig
 
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
 
@@ -87,12 +87,13 @@ class SlaveConfig(SideConfig):
     """``[slave]``: the slave arm plus its tool and environment."""
 
     tool: str | None = Field(None, description="tool welded at the tip (models/tools), e.g. "
-                             "peg_disk; default: a 10 mm probe sphere")
+                             "peg_disk; default: a 20 mm probe sphere")
     environment: EnvironmentConfig | None = None
-    external_force: list[ForceProfileConfig] = Field(
+    external_force: list[ForceProfileConfig] | ExternalForceConfig = Field(
         default_factory=list,
-        description="programmed environment force on the slave's tool (N), e.g. Delgado's "
-        "f_e step; in task space (x, y of the slave base frame) or along the joint for 1-DOF",
+        description="programmed force the environment applies to the slave, e.g. Delgado's "
+        "f_e step: a list of profiles is a tip force (x, y; N); a table "
+        "{ space = 'joint' | 'task', force = [...] } may give joint torques (N·m or N) instead",
     )
 
 

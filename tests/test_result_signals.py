@@ -81,3 +81,31 @@ def test_seed_changes_jitter_but_not_constant_delay() -> None:
     assert not np.array_equal(a["channel.fwd_delay"], c["channel.fwd_delay"])
     assert not np.array_equal(a["slave.q"], c["slave.q"])
     np.testing.assert_array_equal(a["channel.bwd_delay"], c["channel.bwd_delay"])
+
+
+def test_joint_space_external_force_on_a_rotary_arm() -> None:
+    """``[slave] external_force = { space = "joint" }`` applies τ_e to the joint of a rotary arm.
+
+    Omni base axis, dead zone and viscous damping off, no controller: the tool force sensor must
+    read the environment's push mapped back to the joint (f_joint = −τ_e: the sensor gives the
+    force the slave exerts on the tool), and the arm must obey I q̈ = τ_e. Exact to 1e-9.
+    """
+    tau_e = 0.002  # N·m
+    side = {"arm": "omni", "lock": ["shoulder", "elbow"],
+            "params": {"base_yaw.frictionloss": 0.0, "base_yaw.damping": 0.0}}
+    data = scenario_dict(
+        scenario={"duration": 0.2},
+        master=side,
+        slave={**side, "external_force": {"space": "joint",
+                                          "force": [{"kind": "constant", "value": tau_e}]}},
+        operator={"impedance": {"mass": 0.0, "damping": 0.0, "stiffness": 0.0}, "force": []},
+    )
+    data["controller"] = {"kind": "none"}
+    r = run(scenario_from_dict(data))
+    from teleop_sim.dynamics import ArmDynamics
+
+    dyn = ArmDynamics.from_arm("omni", params=side["params"], lock=side["lock"])
+    inertia = float(dyn.mass_matrix(np.zeros(1))[0, 0])
+    np.testing.assert_allclose(r["slave.qdd"][:, 0], tau_e / inertia, rtol=1e-9)
+    np.testing.assert_allclose(r["slave.f_joint"][:, 0], -tau_e, atol=1e-9)
+    assert r["slave.q"][-1, 0] > 0.03  # ½·1.69 rad/s²·(0.2 s)² = 0.034 rad: it moved

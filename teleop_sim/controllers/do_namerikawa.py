@@ -54,6 +54,7 @@ Traces (``<side>.ctrl.<name>``): ``B`` (N·s/m), ``delay_rate`` (1 − Ṫ of th
 from __future__ import annotations
 
 import math
+import struct
 from typing import Annotated, Literal
 
 import numpy as np
@@ -73,6 +74,13 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 # singularity and (16) switches to a damped least-squares inverse instead of blowing up.
 SINGULAR_DET = 1e-6
 DLS_DAMPING = 1e-3  # m, damping of that least-squares inverse
+
+# Per-tick writes of Python floats into float64 buffers: one struct.pack_into costs ~0.1 µs,
+# numpy item or tuple-slice assignment ~0.08 µs per element / ~0.6 µs per call.
+_PACK_TAU = struct.Struct("2d").pack_into
+_PACK_OUTBOX = struct.Struct("7d").pack_into
+_PACK_ROW = struct.Struct("8d").pack_into
+_ROW_BYTES = 8 * 8
 
 
 def _diag(name: str, value: Diag) -> tuple[float, float]:
@@ -230,6 +238,7 @@ class _FR4CSide(SiteController):
         self.Kp = g["Kp"]
         self.Kd = g["Kd"]
         self.Kf = g["Kf"]
+        self._gains = (self.Kp, self.Kd, self.Kf, self.H)  # one attribute load per tick
         self.sigma = 1.0 if master else -1.0
         self.is_master = master
         damping = params.damping
@@ -237,6 +246,8 @@ class _FR4CSide(SiteController):
         if self.variable:
             self.b_lo, self.b_hi, self.z_max = damping.lower, damping.upper, damping.z_max
             self.axis = 0 if damping.axis == "x" else 1
+            # the blend's coefficients once, not per tick (same numbers as variable_damping)
+            self._cubic = cubic_coefficients(self.b_lo, self.b_hi, self.z_max)
         else:
             self.b_const = damping.value
         rate = params.delay_rate
@@ -244,19 +255,35 @@ class _FR4CSide(SiteController):
         self.rate_alpha = (1.0 - math.exp(-ctx.dt / rate.time_constant)
                            if self.estimate_rate else 0.0)
         self._zero = np.zeros(2)
+        # Per-tick views of the Pinocchio buffers that computeAllTerms fills in place (Eigen
+        # members of Data: allocated once by createData, never reallocated).
+        self._M = self.data.M
+        self._nle = self.data.nle
         own_force = "F_op" if master else "F_e"
         self._o_z = layout["z"].start
         self._o_zd = layout["zd"].start
         self._o_f = layout[own_force].start
         self._o_tick = layout["tick"].start
+        if (self._o_z, self._o_zd, self._o_f, self._o_tick, layout.width) != (0, 2, 4, 6, 7):
+            # step() writes the outbox in one slice assignment in this order (_layout's)
+            raise RuntimeError(f"fr4c_impedance: unexpected outbox layout {layout}")
+        # byte views for _PACK_*: tau (a contiguous view of MjData.ctrl) and outbox are never
+        # rebound and their memory never moves, so the views stay valid for the whole run
+        self._tau_bytes = memoryview(self.tau).cast("B")
+        self._outbox_bytes = memoryview(self.outbox).cast("B")
         peer_force = "F_e" if master else "F_op"
         self._i_z = peer["z"].start
         self._i_zd = peer["zd"].start
         self._i_f = peer[peer_force].start
         self._i_tick = peer["tick"].start
         n = ctx.n_ticks
-        self.traces = {"B": np.zeros(n), "delay_rate": np.zeros(n), "F_tel": np.zeros((n, 2)),
-                       "F_ext": np.zeros((n, 2)), "zdd_target": np.zeros((n, 2))}
+        # one (n, 8) row per tick, written in a single assignment; the traces are column views
+        # of it (the loop copies them out, so their non-contiguity does not leak)
+        self._rows = np.zeros((n, 8))
+        rows = self._rows
+        self.traces = {"B": rows[:, 0], "delay_rate": rows[:, 1], "F_tel": rows[:, 2:4],
+                       "F_ext": rows[:, 4:6], "zdd_target": rows[:, 6:8]}
+        self._rows_bytes = memoryview(rows).cast("B")
         self._rate = 1.0
         self._prev_tick = -1.0
         self._start = 0.0
@@ -283,7 +310,10 @@ class _FR4CSide(SiteController):
             self._start = float(p[self.axis])
 
     def damping(self, k: int, inbox: np.ndarray, own: tuple[float, float]) -> float:
-        """b̃ of (27)-(29) for this tick (the master uses the received slave position)."""
+        """b̃ of (27)-(29) for this tick (the master uses the received slave position).
+
+        step() inlines the same computation (with the cubic precomputed) for speed.
+        """
         if not self.variable:
             return self.b_const
         if self.is_master:
@@ -295,54 +325,74 @@ class _FR4CSide(SiteController):
         return variable_damping(zy - self._start, self.b_lo, self.b_hi, self.z_max)
 
     def step(self, k: int, t: float, inbox: np.ndarray) -> None:
+        # Hot path (once per side per tick). One computeAllTerms pass gives M (crba), C q̇ + g
+        # (nonLinearEffects), the joint placements, velocities and the q̈ = 0 accelerations, and
+        # the joint Jacobians; the tip's position, J̇ q̇ and J are read off it without further
+        # passes. The 2x2 algebra runs on Python floats (numpy on 2-vectors costs ~1 µs an op).
         model, data, fid = self.model, self.data, self.fid
         q = self.view.q
         qd = self.view.qd
-        v0, v1 = float(qd[0]), float(qd[1])
-        # tip position and J̇q̇ (classical acceleration at q̈ = 0), then J, M, C q̇ + g
-        pin.forwardKinematics(model, data, q, qd, self._zero)
-        p = pin.updateFramePlacement(model, data, fid).translation
-        zx, zy = float(p[0]), float(p[1])
-        acc = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear
-        ax, ay = float(acc[0]), float(acc[1])
-        jac = pin.computeFrameJacobian(model, data, q, fid, _LWA)
-        j00, j01, j10, j11 = float(jac[0, 0]), float(jac[0, 1]), float(jac[1, 0]), float(jac[1, 1])
-        mass = pin.crba(model, data, q)
-        m00, m01, m11 = float(mass[0, 0]), float(mass[0, 1]), float(mass[1, 1])
-        nle = pin.nonLinearEffects(model, data, q, qd)
+        v0, v1 = qd.tolist()
+        pin.computeAllTerms(model, data, q, qd)
+        zx, zy, _ = pin.updateFramePlacement(model, data, fid).translation.tolist()
+        # J̇ q̇ = classical acceleration of the tip at q̈ = 0 (computeAllTerms' data.a is at q̈ = 0)
+        ax, ay, _ = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear.tolist()
+        (j00, j01), (j10, j11), *_ = pin.getFrameJacobian(model, data, fid, _LWA).tolist()
+        # upper triangle of M (the one crba fills)
+        (m00, m01), (_, m11) = self._M.tolist()
+        n0, n1 = self._nle.tolist()
         vx = j00 * v0 + j01 * v1
         vy = j10 * v0 + j11 * v1
 
-        fw = self.view.force_world()
+        fwx, fwy, _ = self.view.force_world().tolist()
         sg = self.sigma
         # own force in the paper's sign: F_op = −(force on the hand), F_e = force on the tool
-        fx, fy = -sg * float(fw[0]), -sg * float(fw[1])
+        fx, fy = -sg * fwx, -sg * fwy
 
+        inb = inbox.tolist()
         # delay rate 1 − Ṫ of the line this side receives (24)-(25)
-        stamp = float(inbox[self._i_tick])
+        stamp = inb[self._i_tick]
         if self.estimate_rate:
             if stamp >= 0.0 and self._prev_tick >= 0.0:
                 self._rate += self.rate_alpha * ((stamp - self._prev_tick) - self._rate)
             self._prev_tick = stamp
         r = min(max(self._rate, 0.0), 2.0)
 
-        b = self.damping(k, inbox, (zx, zy))
+        # b̃ of (27)-(29), as damping() / variable_damping() but with the cubic precomputed
+        if self.variable:
+            if self.is_master:
+                zb = inb[self._i_z + self.axis]
+                if k == 0:
+                    self._start = zb  # the slave's start, as the initial packet tells it
+            else:
+                zb = zy if self.axis else zx
+            zb -= self._start
+            u = zb / self.z_max
+            if u <= 0.0:
+                b = self.b_lo
+            elif u >= 1.0:
+                b = self.b_hi
+            else:
+                g0, g1, g2, g3 = self._cubic
+                b = g0 + zb * (g1 + zb * (g2 + zb * g3))
+        else:
+            b = self.b_const
         i = self._i_z
-        zhx, zhy = float(inbox[i]), float(inbox[i + 1])
+        zhx, zhy = inb[i], inb[i + 1]
         i = self._i_zd
-        vhx, vhy = float(inbox[i]), float(inbox[i + 1])
+        vhx, vhy = inb[i], inb[i + 1]
         i = self._i_f
-        fhx, fhy = float(inbox[i]), float(inbox[i + 1])
-        kp, kd, kf, h = self.Kp, self.Kd, self.Kf, self.H
+        fhx, fhy = inb[i], inb[i + 1]
+        (kp0, kp1), (kd0, kd1), (kf0, kf1), (h0, h1) = self._gains
         # (23)-(24): K_d = (1 − Ṫ) K̄_d acting on dẑ/dt − ż with dẑ/dt = (1 − Ṫ) ż(t − T)
-        tel_x = kp[0] * (zhx - zx) + r * kd[0] * (r * vhx - vx)
-        tel_y = kp[1] * (zhy - zy) + r * kd[1] * (r * vhy - vy)
+        tel_x = kp0 * (zhx - zx) + r * kd0 * (r * vhx - vx)
+        tel_y = kp1 * (zhy - zy) + r * kd1 * (r * vhy - vy)
         # (22): σ K_f (F_own − F̂_peer)
-        ext_x = sg * kf[0] * (fx - fhx)
-        ext_y = sg * kf[1] * (fy - fhy)
+        ext_x = sg * kf0 * (fx - fhx)
+        ext_y = sg * kf1 * (fy - fhy)
         # (14)/(21): z̈* = H⁻¹ (F_ext + F_tel − B ż)
-        zdd_x = (ext_x + tel_x - b * vx) / h[0]
-        zdd_y = (ext_y + tel_y - b * vy) / h[1]
+        zdd_x = (ext_x + tel_x - b * vx) / h0
+        zdd_y = (ext_y + tel_y - b * vy) / h1
         # (16): q̈* = J⁻¹ (z̈* − J̇ q̇)
         rx, ry = zdd_x - ax, zdd_y - ay
         det = j00 * j11 - j01 * j10
@@ -362,29 +412,14 @@ class _FR4CSide(SiteController):
             a1 = j01 * wx + j11 * wy
         # (18): τ = M q̈* + C q̇ + g + D q̇ − σ Jᵀ F_own
         d0, d1 = self.joint_damping
-        tau = self.tau
-        tau[0] = (m00 * a0 + m01 * a1 + float(nle[0]) + d0 * v0
-                  - sg * (j00 * fx + j10 * fy))
-        tau[1] = (m01 * a0 + m11 * a1 + float(nle[1]) + d1 * v1
-                  - sg * (j01 * fx + j11 * fy))
+        _PACK_TAU(self._tau_bytes, 0,
+                  m00 * a0 + m01 * a1 + n0 + d0 * v0 - sg * (j00 * fx + j10 * fy),
+                  m01 * a0 + m11 * a1 + n1 + d1 * v1 - sg * (j01 * fx + j11 * fy))
 
-        o = self.outbox
-        o[self._o_z] = zx
-        o[self._o_z + 1] = zy
-        o[self._o_zd] = vx
-        o[self._o_zd + 1] = vy
-        o[self._o_f] = fx
-        o[self._o_f + 1] = fy
-        o[self._o_tick] = float(k)
-        tr = self.traces
-        tr["B"][k] = b
-        tr["delay_rate"][k] = r
-        tr["F_tel"][k, 0] = tel_x
-        tr["F_tel"][k, 1] = tel_y
-        tr["F_ext"][k, 0] = ext_x
-        tr["F_ext"][k, 1] = ext_y
-        tr["zdd_target"][k, 0] = zdd_x
-        tr["zdd_target"][k, 1] = zdd_y
+        # outbox order z, zd, own force, tick (checked against the layout in __init__)
+        _PACK_OUTBOX(self._outbox_bytes, 0, zx, zy, vx, vy, fx, fy, float(k))
+        _PACK_ROW(self._rows_bytes, k * _ROW_BYTES,
+                  b, r, tel_x, tel_y, ext_x, ext_y, zdd_x, zdd_y)
 
 
 @register("fr4c_impedance", DoNamerikawaParams)

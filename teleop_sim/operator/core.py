@@ -155,8 +155,10 @@ class Operator:
         self.phase_index = np.full(self.n_ticks, -1, dtype=np.int16)
         self.rest = np.zeros(self.dim)
         self._out = np.zeros(self.dim)
-        self._task_force = np.zeros(self.dim)
         self._passive = bool(np.any(self._damping) or np.any(self._stiffness))
+        # without profiles τ_op is the task force alone (0 + f is f up to the sign of a zero)
+        self._has_profiles = bool(np.any(self._profiles))
+        self._dims = range(self.dim)
         self._damping_l = self._damping.tolist()
         self._stiffness_l = self._stiffness.tolist()
         self.reset(np.zeros(self.dim))
@@ -203,20 +205,29 @@ class Operator:
     def force(self, k: int, perception: Perception) -> np.ndarray:
         """Force (dim,) on the hand at tick k: τ_op - b_op ∘ ẋ_m - c_op ∘ (x_m - rest).
 
-        Returns the same buffer every tick (valid until the next call).
+        Returns the same buffer every tick (valid until the next call). Computed on Python
+        floats: for 1-3 components that is several times cheaper than numpy ufuncs on tiny
+        arrays, and this runs every tick; indexed element writes are the cheapest way back into
+        the numpy rows.
         """
-        out = self._out
-        muscle = self.muscle[k]
-        if self._task is not None:
-            self._task.step(k, perception, self._task_force)
-            np.add(self._profiles[k], self._task_force, out=muscle)
-            self.phase_index[k] = self._task.index
+        out, dims = self._out, self._dims
+        task = self._task
+        if task is not None:
+            muscle = task.forces(k, perception)
+            if self._has_profiles:
+                muscle = [p + f for p, f in zip(self._profiles[k].tolist(), muscle, strict=True)]
+            row = self.muscle[k]
+            for i in dims:
+                row[i] = muscle[i]
+            self.phase_index[k] = task.index
+        else:
+            muscle = self.muscle[k].tolist()
         if self._passive:
-            # Python floats: for 1-2 components this is ~2x faster than chained numpy ufuncs.
-            x, xd = perception.master_x, perception.master_xd
+            x, xd = perception.master_x.tolist(), perception.master_xd.tolist()
             damping, stiffness, rest = self._damping_l, self._stiffness_l, self._rest_l
-            for i in range(self.dim):
+            for i in dims:
                 out[i] = muscle[i] - damping[i] * xd[i] - stiffness[i] * (x[i] - rest[i])
         else:
-            out[:] = muscle
+            for i in dims:
+                out[i] = muscle[i]
         return out

@@ -66,6 +66,7 @@ the last one with ``next`` = the first.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -227,40 +228,40 @@ class TaskConfig(ConfigModel):
 
 
 _SOURCES = {"t": 0, "phase_t": 1, "master.x": 2, "master.xd": 3, "master.f": 4, "slave.x": 5}
+_OPS = {">": 0, ">=": 1, "<": 2, "<=": 3}
 _TICK_TOL = 1e-9
 
 
-@dataclass
+@dataclass(slots=True)
 class _Guard:
-    source: int
+    """A guard compiled for the per-tick check (slots: cheaper attribute reads)."""
+
+    source: int  # index in _SOURCES
     component: int  # -1: norm
-    op: str
-    value: float
+    op: int  # index in _OPS
+    threshold: float  # the guard's value with the tick tolerance folded in (see __init__)
     dwell_ticks: int
     target: int
     count: int = 0
 
 
-@dataclass
+@dataclass(slots=True)
 class _Phase:
+    """A phase compiled for the per-tick law: vectors as tuples of Python floats, (dim,)."""
+
     name: str
-    force: np.ndarray | None
-    target: np.ndarray | None
+    force: tuple[float, ...]  # zeros when the phase has no force
+    target: tuple[float, ...] | None
     relative: bool
     track_slave: bool
-    stiffness: np.ndarray
-    velocity: np.ndarray
-    damping: np.ndarray
+    stiffness: tuple[float, ...]
+    velocity: tuple[float, ...]
+    damping: tuple[float, ...]
     max_force: float
-    guards: list[_Guard]
+    saturates: bool  # max_force is finite
+    guards: tuple[_Guard, ...]
     done: bool
-    has_law: bool
-    # the same vectors as tuples of floats, for the per-tick law
-    force_t: tuple[float, ...] = ()
-    target_t: tuple[float, ...] = ()
-    stiffness_t: tuple[float, ...] = ()
-    velocity_t: tuple[float, ...] = ()
-    damping_t: tuple[float, ...] = ()
+    has_law: bool  # any stiffness or damping > 0: else the force is the constant ``force``
 
 
 def _vector(value: list[float] | None, dim: int, default: float, what: str) -> np.ndarray:
@@ -277,11 +278,20 @@ def _gain(value: Gain, dim: int, what: str) -> np.ndarray:
     return np.full(dim, float(value))
 
 
+def _floats(vec: np.ndarray) -> tuple[float, ...]:
+    return tuple(vec.tolist())
+
+
 class TaskRunner:
     """Runtime state of a :class:`TaskConfig` for a ``dim``-component operator.
 
     :meth:`step` is called once per tick with the perception; it advances the phase and
-    writes the task's muscle force (shape (dim,)) into its ``out`` argument.
+    writes the task's muscle force (shape (dim,)) into its ``out`` argument (:meth:`forces`
+    returns it as Python floats instead).
+
+    Everything per tick runs on Python floats: for the 1-3 components of an operator that is
+    several times cheaper than numpy on tiny arrays (~1 µs per ufunc call), and this runs 1000
+    times per simulated second. Perception vectors are read with one ``.tolist()`` each.
     """
 
     def __init__(self, config: TaskConfig, *, dim: int, dt: float) -> None:
@@ -289,8 +299,12 @@ class TaskRunner:
         self.dim = dim
         self.dt = dt
         view = config.slave_view
-        self._view_scale = _vector(view.scale, dim, 1.0, "operator.task.slave_view.scale")
-        self._view_offset = _vector(view.offset, dim, 0.0, "operator.task.slave_view.offset")
+        scale = _vector(view.scale, dim, 1.0, "operator.task.slave_view.scale")
+        offset = _vector(view.offset, dim, 0.0, "operator.task.slave_view.offset")
+        self._view_scale = _floats(scale)
+        self._view_offset = _floats(offset)
+        # 1·x + 0 is x (up to the sign of a zero), so the default view skips the arithmetic
+        self._view_identity = bool(np.all(scale == 1.0) and np.all(offset == 0.0))
         index = {p.name: i for i, p in enumerate(config.phases)}
         self._phases: list[_Phase] = []
         for i, p in enumerate(config.phases):
@@ -304,42 +318,44 @@ class TaskRunner:
                     )
                 target = i + 1 if g.next is None else index[g.next]
                 dwell = max(0, math.ceil(g.dwell / dt - _TICK_TOL))
-                guards.append(_Guard(_SOURCES[g.signal], comp, g.op, g.value, dwell, target))
-            force = None if p.force is None else _vector(p.force, dim, 0.0, f"{where} force")
+                source, op = _SOURCES[g.signal], _OPS[g.op]
+                # Time thresholds are compared in ticks with a tolerance, so `t >= 5` fires
+                # exactly at tick 5000 of a 1 ms loop despite k·dt rounding: > and <= compare
+                # with value + tol, >= and < with value - tol.
+                tol = _TICK_TOL * dt if source <= 1 else 0.0
+                threshold = g.value + tol if op in (0, 3) else g.value - tol
+                guards.append(_Guard(source, comp, op, threshold, dwell, target))
+            force = _vector(p.force, dim, 0.0, f"{where} force")
             goal = None if p.target is None else _vector(p.target, dim, 0.0, f"{where} target")
             stiffness = _gain(p.stiffness, dim, f"{where} stiffness")
             damping = _gain(p.damping, dim, f"{where} damping")
             self._phases.append(
                 _Phase(
                     name=p.name,
-                    force=force,
-                    target=goal,
+                    force=_floats(force),
+                    target=None if goal is None else _floats(goal),
                     relative=p.relative,
                     track_slave=p.track == "slave",
-                    stiffness=stiffness,
-                    velocity=_vector(p.velocity, dim, 0.0, f"{where} velocity"),
-                    damping=damping,
+                    stiffness=_floats(stiffness),
+                    velocity=_floats(_vector(p.velocity, dim, 0.0, f"{where} velocity")),
+                    damping=_floats(damping),
                     max_force=p.max_force,
-                    guards=guards,
+                    saturates=math.isfinite(p.max_force),
+                    guards=tuple(guards),
                     done=p.done,
                     has_law=bool(np.any(stiffness > 0) or np.any(damping > 0)),
-                    force_t=tuple((np.zeros(dim) if force is None else force).tolist()),
-                    target_t=tuple(goal.tolist()) if goal is not None else (),
-                    stiffness_t=tuple(stiffness.tolist()),
-                    velocity_t=tuple(_vector(p.velocity, dim, 0.0, f"{where} velocity").tolist()),
-                    damping_t=tuple(damping.tolist()),
                 )
             )
-        self._seen = np.zeros(dim)
-        self._law = np.zeros(dim)
-        self._tmp = np.zeros(dim)
-        self._anchor = np.zeros(dim)
-        self._anchor_t: list[float] = [0.0] * dim
+        self._goal: tuple[float, ...] | list[float] = ()
+        self._dims = range(dim)
+        self._law = [0.0] * dim
+        self._force = [0.0] * dim
         self.reset()
 
     def reset(self) -> None:
         """Back to the first phase at tick 0."""
         self.index = 0
+        self._current = self._phases[0]
         self.entry_tick = 0
         self.done = False
         self.done_time = math.nan
@@ -353,22 +369,24 @@ class TaskRunner:
     @property
     def phase(self) -> str:
         """Name of the current phase."""
-        return self._phases[self.index].name
+        return self._current.name
 
     def _enter_checks(self, k: int) -> None:
-        phase = self._phases[self.index]
-        if phase.done and not self.done:
+        if self._current.done and not self.done:
             self.done = True
             self.done_time = k * self.dt
 
-    def _slave_seen(self, perception) -> np.ndarray:
-        if perception.slave_x is None:
+    def _slave_seen(self, perception) -> list[float]:
+        """x_seen = scale ∘ x_s + offset (dim,), as Python floats."""
+        slave_x = perception.slave_x
+        if slave_x is None:
             raise RuntimeError(
                 "task operator has vision but the loop passed perception.slave_x = None"
             )
-        np.multiply(self._view_scale, perception.slave_x, out=self._seen)
-        self._seen += self._view_offset
-        return self._seen
+        if self._view_identity:
+            return slave_x.tolist()
+        return [s * x + o for s, x, o in zip(self._view_scale, slave_x.tolist(),
+                                             self._view_offset, strict=True)]
 
     def _signal(self, g: _Guard, k: int, perception) -> float:
         src = g.source
@@ -377,74 +395,97 @@ class TaskRunner:
         if src == 1:
             return (k - self.entry_tick) * self.dt
         if src == 2:
-            vec = perception.master_x
+            vec = perception.master_x.tolist()
         elif src == 3:
-            vec = perception.master_xd
+            vec = perception.master_xd.tolist()
         elif src == 4:
-            vec = perception.master_f
+            vec = perception.master_f.tolist()
         else:
             vec = self._slave_seen(perception)
         if g.component < 0:
-            return float(np.sqrt(np.dot(vec, vec)))
-        return float(vec[g.component])
+            return math.sqrt(sum([v * v for v in vec]))
+        return vec[g.component]
 
-    def _holds(self, g: _Guard, k: int, perception) -> bool:
-        x = self._signal(g, k, perception)
-        # Time thresholds are compared in ticks with a tolerance, so `t >= 5` fires exactly at
-        # tick 5000 of a 1 ms loop despite k·dt rounding.
-        tol = _TICK_TOL * self.dt if g.source <= 1 else 0.0
+    @staticmethod
+    def _holds(g: _Guard, x: float) -> bool:
         op = g.op
-        if op == ">":
-            return x > g.value + tol
-        if op == ">=":
-            return x >= g.value - tol
-        if op == "<":
-            return x < g.value - tol
-        return x <= g.value + tol
+        if op == 0:
+            return x > g.threshold
+        if op == 1:
+            return x >= g.threshold
+        if op == 2:
+            return x < g.threshold
+        return x <= g.threshold
 
     def _advance(self, k: int, perception) -> None:
-        for g in self._phases[self.index].guards:
-            g.count = g.count + 1 if self._holds(g, k, perception) else 0
-            if g.count > g.dwell_ticks:
-                self.index = g.target
-                self.entry_tick = k
-                self._need_anchor = True
-                for g2 in self._phases[self.index].guards:
-                    g2.count = 0
-                self.events.append((k * self.dt, self._phases[self.index].name))
-                self._enter_checks(k)
-                return
+        for g in self._current.guards:
+            if self._holds(g, self._signal(g, k, perception)):
+                g.count += 1
+                if g.count > g.dwell_ticks:
+                    self._enter(g.target, k)
+                    return
+            else:
+                g.count = 0
 
-    def step(self, k: int, perception, out: np.ndarray) -> None:
-        """Advance the phase at tick k and write the task muscle force into ``out`` (dim,).
+    def _enter(self, index: int, k: int) -> None:
+        self.index = index
+        self._current = phase = self._phases[index]
+        self.entry_tick = k
+        self._need_anchor = True
+        for g in phase.guards:
+            g.count = 0
+        self.events.append((k * self.dt, phase.name))
+        self._enter_checks(k)
 
-        The law is evaluated on Python floats: for the 1-3 components of an operator that is
-        several times cheaper than numpy arithmetic on tiny arrays, and this runs every tick.
+    def forces(self, k: int, perception) -> Sequence[float]:
+        """Advance the phase at tick k; the task muscle force (dim,) as Python floats.
+
+        The result is only valid until the next call (a reused list, or the phase's tuple).
+        Indexed loops over ``range(dim)`` into preallocated lists: cheaper than comprehensions
+        over zip() of 2-3 components, which this runs every tick.
         """
-        self._advance(k, perception)
-        phase = self._phases[self.index]
-        force = phase.force_t
+        if self._current.guards:
+            self._advance(k, perception)
+        phase = self._current
         if not phase.has_law:
-            out[:] = force
-            return
+            return phase.force
+        damping, velocity = phase.damping, phase.velocity
         xd = perception.master_xd.tolist()
-        if phase.target is not None:
-            ref_arr = self._slave_seen(perception) if phase.track_slave else perception.master_x
-            ref = ref_arr.tolist()
-            if self._need_anchor:
-                self._anchor[:] = ref
-                self._anchor_t = ref
-                self._need_anchor = False
-            goal = ([a + g for a, g in zip(self._anchor_t, phase.target_t, strict=True)]
-                    if phase.relative else phase.target_t)
-            law = [c * (g - r) for c, g, r in zip(phase.stiffness_t, goal, ref, strict=True)]
+        law = self._law
+        target = phase.target
+        if target is None:
+            for i in self._dims:
+                law[i] = damping[i] * (velocity[i] - xd[i])
         else:
-            law = [0.0] * self.dim
-        law = [u + b * (v - x)
-               for u, b, v, x in zip(law, phase.damping_t, phase.velocity_t, xd, strict=True)]
-        if math.isfinite(phase.max_force):
-            norm = math.sqrt(sum(u * u for u in law))
+            if phase.track_slave:
+                ref = self._slave_seen(perception)
+            else:
+                ref = perception.master_x.tolist()
+            if not phase.relative:
+                goal = target
+            elif self._need_anchor:
+                # the anchor is x_ref at the phase's first tick: the goal is fixed from then on
+                goal = self._goal = [a + g for a, g in zip(ref, target, strict=True)]
+                self._need_anchor = False
+            else:
+                goal = self._goal
+            stiffness = phase.stiffness
+            for i in self._dims:
+                law[i] = stiffness[i] * (goal[i] - ref[i]) + damping[i] * (velocity[i] - xd[i])
+        if phase.saturates:
+            squares = 0.0
+            for u in law:
+                squares += u * u
+            norm = math.sqrt(squares)
             if norm > phase.max_force:
                 scale = phase.max_force / norm
-                law = [u * scale for u in law]
-        out[:] = [f + u for f, u in zip(force, law, strict=True)]
+                for i in self._dims:
+                    law[i] *= scale
+        force, out = phase.force, self._force
+        for i in self._dims:
+            out[i] = force[i] + law[i]
+        return out
+
+    def step(self, k: int, perception, out: np.ndarray) -> None:
+        """Advance the phase at tick k and write the task muscle force into ``out`` (dim,)."""
+        out[:] = self.forces(k, perception)
