@@ -305,5 +305,5 @@ def test_imaida_peg_type_b_motor_command_deviation_is_smaller(a: int, b: int) ->
 # Yokokohji & Yoshikawa, Do & Namerikawa, Cho & Park, Delgado et al.: one module per pair of
 # papers (written alongside their scenario files), collected here so that every comparison
 # claim lives in test_papers.
-from .paper_claims_yokokohji_do import *  # noqa: E402, F403
 from .paper_claims_cho_delgado import *  # noqa: E402, F403
+from .paper_claims_yokokohji_do import *  # noqa: E402, F403
