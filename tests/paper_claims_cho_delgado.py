@@ -5,7 +5,7 @@ file asserts its own claims in ``[expect]`` (``tests/test_scenarios.py``); what 
 (one Table 2 set against the other, PE against γ-4C, matched against mismatched plants), needs a
 whole trajectory, a variant of a shipped file (``--set``-style overrides) or the frequency-domain
 analysis lives here. Each test names the sentence, table or figure it checks; measured values
-and the known deviations are collected in ``docs_tmp/cho_delgado_notes.md``.
+and the known deviations are collected in ``scenarios/README.md``.
 
 Scenario files: ``cho_park_unstable``, ``cho_park_stable`` (Table 2, Figs 5-6);
 ``delgado_sine_pe/3ci/3cii/g4c`` (Figs 5-8), ``delgado_zero_pe/g4c`` (Fig. 9),

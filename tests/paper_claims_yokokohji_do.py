@@ -370,7 +370,7 @@ def test_do_namerikawa_contact_error_smaller_after_leaving() -> None:
     "error vanishes while pressing, whereas in free motion e_s carries the 0.1-1.1 s delay of a "
     "moving z_m; the paper's larger contact error (unmodelled friction, sensor noise, rubber "
     "impacts of the real rig) does not appear in the ideal model; see "
-    "docs_tmp/yokokohji_do_notes.md"))
+    "scenarios/README.md"))
 def test_do_namerikawa_contact_error_larger_than_in_free_motion() -> None:
     # Case 2: "in this case the position error is larger than the error in free movement case".
     r = _run("do_namerikawa_contact")
