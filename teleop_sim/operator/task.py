@@ -291,7 +291,7 @@ class TaskRunner:
 
     Everything per tick runs on Python floats: for the 1-3 components of an operator that is
     several times cheaper than numpy on tiny arrays (~1 µs per ufunc call), and this runs 1000
-    times per simulated second. Perception vectors are read with one ``.tolist()`` each.
+    times per simulated second. Each read of a perception vector is one ``.tolist()``.
     """
 
     def __init__(self, config: TaskConfig, *, dim: int, dt: float) -> None:
