@@ -6,8 +6,11 @@ freshly built simulation (build time is reported apart, never inside a per-ms fi
 
 Per case (a shipped scenario, its duration overridden, its ``[expect]`` table dropped):
 
-- floor: ``mj_step`` of the same compiled world (``sim.world.model``, a copy of its initial
-  ``data``), ticks × substeps times from a Python loop, zero controls — bare MuJoCo;
+- floor: MuJoCo alone replaying the run's own recorded actuator forces and hand/tool forces,
+  open loop, from the same initial state, in C (``mujoco.rollout``): the physics cost of the
+  same motion and contacts with no Python control. (``rest_floor``: ``mj_step`` from a Python
+  loop with zero controls, the arm at rest — cheaper than any run with contacts, reported for
+  comparison);
 - loop: the tick loop alone (``Result.wall_time_s``, timed by :meth:`Simulation.run` around its
   loop);
 - run: the whole :meth:`Simulation.run` — loop plus cutting the named signals, metrics and
@@ -27,7 +30,8 @@ JSON (``teleop-sim bench --json``), one object:
   ``platform``; ``cpus``.
 - ``cases``: {name: case}; a case has ``status`` (``ok`` | ``skipped`` | ``error``), ``reason``
   (why skipped/error, else ""), ``scenario``, ``description``, and when ok: ``sim_time_s``,
-  ``ticks``, ``substeps``, ``diverged``, ``build_s``, ``floor_us_per_ms``, ``loop_us_per_ms``,
+  ``ticks``, ``substeps``, ``diverged``, ``build_s``, ``floor_us_per_ms``,
+  ``rest_floor_us_per_ms``, ``loop_us_per_ms``,
   ``run_us_per_ms``, ``rtf``, ``ratio_to_floor`` (run/floor), ``loop_ratio_to_floor``,
   ``recording`` {``status``, ``reason``, ``record_us_per_ms``, ``ratio`` ((run + record)/run)};
   with ``--profile`` also ``profile``: [{``function``, ``calls``, ``own_us_per_tick``,
@@ -55,6 +59,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from .errors import TeleopSimError
 
@@ -127,6 +133,47 @@ def _recorder() -> tuple[Any, str]:
     return record_result, ""
 
 
+def _replay_floor(world: Any, state0: np.ndarray, result: Any, substeps: int) -> float:
+    """Wall s of MuJoCo replaying the run's own actuation, open loop, in C (``mujoco.rollout``).
+
+    The at-rest floor (:func:`_floor`) steps an arm that never moves or touches anything; a run
+    with contacts (the peg-in-hole) costs MuJoCo more per step than that. Replaying the recorded
+    actuator forces and hand/tool forces from the same initial state gives the physics cost of
+    the same motion with no Python in the loop — the floor the budgets are meant against. Open
+    loop, the replay drifts from the closed-loop run, but it makes the same kind of motion and
+    contacts.
+    """
+    import mujoco
+    from mujoco import rollout
+
+    m = world.model
+    n = int(result["t"].size)
+    ctrl = np.concatenate([result["master.tau"], result["slave.tau"]], axis=1)
+    xfrc = np.zeros((n, m.nbody, 6))
+    xfrc[:, world.master.body, :3] = result["operator.hand_force"]
+    xfrc[:, world.slave.body, :2] = result["slave.external_force"]
+    control = np.concatenate([ctrl, xfrc.reshape(n, -1)], axis=1)
+    control = np.repeat(control, substeps, axis=0)[None]
+    spec = int(mujoco.mjtState.mjSTATE_CTRL) | int(mujoco.mjtState.mjSTATE_XFRC_APPLIED)
+    d = mujoco.MjData(m)
+    state = np.zeros((1, control.shape[1], mujoco.mj_stateSize(m, int(
+        mujoco.mjtState.mjSTATE_FULLPHYSICS))))
+    sensordata = np.zeros((1, control.shape[1], m.nsensordata))
+    t0 = time.perf_counter()
+    rollout.rollout(m, d, state0[None], control, control_spec=spec, state=state,
+                    sensordata=sensordata)
+    return time.perf_counter() - t0
+
+
+def _initial_state(world: Any) -> np.ndarray:
+    import mujoco
+
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.zeros(mujoco.mj_stateSize(world.model, spec))
+    mujoco.mj_getState(world.model, world.data, state, spec)
+    return state
+
+
 def _floor(world: Any, n_steps: int) -> float:
     """Wall s of ``n_steps`` bare ``mj_step`` calls on a copy of the world's initial data."""
     import mujoco
@@ -170,7 +217,7 @@ def prepare_case(case: BenchCase, duration: float | None) -> _Prepared | dict[st
     except TeleopSimError as exc:
         return {**_head(case), "status": "skipped", "reason": str(exc)}
     record, reason = _recorder() if case.record else (None, "not measured for this case")
-    best = dict.fromkeys(("build", "floor", "loop", "run", "record"), math.inf)
+    best = dict.fromkeys(("build", "floor", "rest_floor", "loop", "run", "record"), math.inf)
     return _Prepared(case, scenario, sim_s, record, reason, best)
 
 
@@ -189,12 +236,16 @@ def measure_once(p: _Prepared) -> None:
         t0 = time.perf_counter()
         sim = Simulation.build(p.scenario)
         best["build"] = min(best["build"], time.perf_counter() - t0)
-        best["floor"] = min(best["floor"], _floor(sim.world, sim.n_ticks * sim.substeps))
+        best["rest_floor"] = min(best["rest_floor"],
+                                 _floor(sim.world, sim.n_ticks * sim.substeps))
+        state0 = _initial_state(sim.world)
         gc.collect()
         t0 = time.perf_counter()
         result = sim.run()
         best["run"] = min(best["run"], time.perf_counter() - t0)
         best["loop"] = min(best["loop"], result.wall_time_s)
+        best["floor"] = min(best["floor"], _replay_floor(sim.world, state0, result,
+                                                         sim.substeps))
         p.result = result
     except Exception as exc:  # the bench reports a failing case and goes on with the others
         p.error = f"{type(exc).__name__}: {exc}"
@@ -217,13 +268,15 @@ def summarize_case(p: _Prepared, profile: bool = False) -> dict[str, Any]:
         return {**out, "status": "error", "reason": p.error or "not measured"}
     best, result = p.best, p.result
     done_s = result.sim_time_s  # a diverged run stops early: normalise by what was simulated
-    floor = _us_per_ms(best["floor"] * done_s / p.sim_s, done_s)
+    floor = _us_per_ms(best["floor"], done_s)  # the replay covers exactly the simulated ticks
+    rest_floor = _us_per_ms(best["rest_floor"] * done_s / p.sim_s, done_s)
     run = _us_per_ms(best["run"], done_s)
     loop = _us_per_ms(best["loop"], done_s)
     out.update(
         sim_time_s=done_s, ticks=int(result["t"].size),
         substeps=p.scenario.scenario.substeps, diverged=bool(result.diverged),
-        build_s=best["build"], floor_us_per_ms=floor, loop_us_per_ms=loop, run_us_per_ms=run,
+        build_s=best["build"], floor_us_per_ms=floor, rest_floor_us_per_ms=rest_floor,
+        loop_us_per_ms=loop, run_us_per_ms=run,
         rtf=done_s / best["run"] if best["run"] > 0 else math.inf,
         ratio_to_floor=run / floor, loop_ratio_to_floor=loop / floor,
     )

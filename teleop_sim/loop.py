@@ -218,6 +218,7 @@ class Simulation:
         op_force = op.force
         step1, step2, step = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step
         isfinite = math.isfinite
+        last = n - 1
         diverged = False
         reason = ""
         every = max(1, n // 100)
@@ -266,14 +267,16 @@ class Simulation:
                 record_geometry(k, d)
             for _ in range(substeps - 1):
                 step(m, d)
-            vv = float(qvel @ qvel)
-            if not isfinite(vv) or vv > lim_qd2:
-                diverged, reason = True, f"|q̇| exceeded {sc.limits.max_abs_qd} at t = {t:.4f} s"
-                break
-            if k & 15 == 0:
+            # divergence: checked every 16 ticks (a per-tick check costs ~1 µs); on a hit the
+            # first offending tick is found in the record and the run ends there
+            if k & 15 == 0 or k == last:
+                vv = float(qvel @ qvel)
                 qq = float(qpos @ qpos)
-                if not isfinite(qq) or qq > lim_q2:
-                    diverged, reason = True, f"|q| exceeded {sc.limits.max_abs_q} at t = {t:.4f} s"
+                # ‖·‖² is a cheap pre-filter (‖x‖ >= max|x_i|); the exact per-joint test follows
+                if (not (isfinite(vv) and isfinite(qq)) or vv > lim_qd2 or qq > lim_q2) and (
+                        self._out_of_limits(qpos, qvel)):
+                    diverged = True
+                    reason = "non-finite or out-of-bounds state ([limits] max_abs_q/max_abs_qd)"
                     break
                 if d.warning.number[warn_ids].sum() != warn0:
                     diverged, reason = True, f"MuJoCo instability warning at t = {t:.4f} s"
@@ -282,6 +285,8 @@ class Simulation:
                     progress(k, n)
         wall = time.perf_counter() - wall0
         n_done = k + 1 if n else 0
+        if diverged and reason.startswith("non-finite"):
+            n_done, reason = self._first_bad_tick(rec, k, n_done)
         for t_phase, phase in op.events:
             self.events.append({"t": t_phase, "event": "phase", "detail": phase})
         if diverged:
@@ -294,6 +299,40 @@ class Simulation:
             controllers=self.controllers, operator=op, external_force=ext,
             events=self.events,
         )
+
+    def _out_of_limits(self, q: np.ndarray, qd: np.ndarray) -> bool:
+        """Any joint non-finite or beyond ``[limits]`` (|q_i| > max_abs_q, |q̇_i| > max_abs_qd)."""
+        lim = self.scenario.limits
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+            return True
+        return bool(np.max(np.abs(q)) > lim.max_abs_q or np.max(np.abs(qd)) > lim.max_abs_qd)
+
+    def _first_bad_tick(self, rec: RunRecord, k: int, n_done: int) -> tuple[int, str]:
+        """(ticks to keep, reason) after a divergence detected at tick k.
+
+        The recorded q, q̇ of ticks k−15 .. k are scanned for the first non-finite or
+        out-of-bounds one; if all are fine, the bad state is the one after tick k's step.
+        """
+        lim = self.scenario.limits
+        views = (self.world.master, self.world.slave)
+        lo = max(0, k - 15)
+        for j in range(lo, k + 1):
+            for view in views:
+                q = rec.sensordata[j, view.rec_q]
+                qd = rec.sensordata[j, view.rec_qd]
+                if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+                    return j, f"non-finite state at t = {j * self.dt:.4f} s"
+                if np.any(np.abs(q) > lim.max_abs_q):
+                    return j, f"|q| exceeded {lim.max_abs_q} at t = {j * self.dt:.4f} s"
+                if np.any(np.abs(qd) > lim.max_abs_qd):
+                    return j, f"|q̇| exceeded {lim.max_abs_qd} at t = {j * self.dt:.4f} s"
+        d = self.world.data
+        after = f"after the step at t = {k * self.dt:.4f} s"
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            return n_done, f"non-finite state {after}"
+        if np.any(np.abs(d.qpos) > lim.max_abs_q):
+            return n_done, f"|q| exceeded {lim.max_abs_q} {after}"
+        return n_done, f"|q̇| exceeded {lim.max_abs_qd} {after}"
 
     # ----------------------------------------------------------------------------------------
     def _perception(self) -> Perception:
@@ -371,7 +410,7 @@ class LoopPerception(Perception):
             d = world.data
             master_x = d.site_xpos[mv.tip_site, :2]
             master_xd = d.sensordata[mv.vel_adr:mv.vel_adr + 2]
-            master_f = np.zeros(2)
+            master_f = mv.force_buffer()[:2]  # force_world() writes here: no copy per tick
         slave_dim = mv.n if space == "joint" else 2  # the slave seen in the operator's space
         p = cls(t=0.0, master_x=master_x, master_xd=master_xd, master_f=master_f,
                 slave_x=np.zeros(slave_dim) if vision else None)
@@ -389,12 +428,9 @@ class LoopPerception(Perception):
     def update_force(self, mv, joint_space: bool) -> None:
         # what the operator feels: the force the master exerts on the hand (Perception's
         # convention); Imaida's f_m is its negative
-        f = mv.force_world()
+        f = mv.force_world()  # in task space master_f is a view of this buffer
         if joint_space:
             self.master_f[:] = mv.generalized(f)
-        else:
-            self.master_f[0] = f[0]
-            self.master_f[1] = f[1]
 
 
 def run(scenario: Scenario, progress: ProgressCallback | None = None) -> Result:

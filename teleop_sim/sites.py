@@ -130,6 +130,10 @@ class ArmView:
         mujoco.mju_mulMatVec3(self._force_world, self._xmat_sensor, self._force_local)
         return self._force_world
 
+    def force_buffer(self) -> np.ndarray:
+        """The (3,) buffer :meth:`force_world` writes into (for views that follow it)."""
+        return self._force_world
+
     def generalized(self, force_world: np.ndarray) -> np.ndarray:
         """Map a world force at the tip to joint space: J^T f, (n,)."""
         return self.tip_jacobian().T @ force_world

@@ -43,6 +43,11 @@ def test_divergence_exits_3_and_keeps_files(tmp_path, capsys) -> None:
     assert 0 < n < 30000  # stopped early, everything up to the stop kept
     assert np.max(np.abs(traj["master.q"])) > 1.0  # it really grew
     assert all(traj[k].shape[0] == n for k in traj.files)
+    # the run ends at the first tick out of [limits]: every kept row is within them, and the
+    # next state (one more tick of growth) is not
+    q_all = np.concatenate([traj["master.q"], traj["slave.q"]], axis=1)
+    assert np.all(np.isfinite(q_all)) and np.max(np.abs(q_all)) <= 10.0
+    assert np.max(np.abs(q_all[-1])) > 9.0
 
 
 def test_expected_divergence_exits_0(tmp_path) -> None:
