@@ -18,7 +18,8 @@ TOP_KEYS = {"schema", "quick", "repeat", "duration_s", "versions", "platform", "
             "budgets", "all_pass"}
 CASE_KEYS = {"status", "reason", "scenario", "description"}
 OK_KEYS = CASE_KEYS | {"sim_time_s", "ticks", "substeps", "diverged", "build_s",
-                       "floor_us_per_ms", "loop_us_per_ms", "run_us_per_ms", "rtf",
+                       "floor_us_per_ms", "rest_floor_us_per_ms", "loop_us_per_ms",
+                       "run_us_per_ms", "rtf",
                        "ratio_to_floor", "loop_ratio_to_floor", "recording"}
 RECORDING_KEYS = {"status", "reason", "record_us_per_ms", "ratio"}
 BUDGET_KEYS = {"description", "value", "limit", "pass", "case"}
