@@ -112,6 +112,14 @@ class SiteController:
         self.outbox = np.zeros(layout.width)
         self.traces: dict[str, np.ndarray] = {}
 
+    def add_traces(self, *names: str, per_joint: bool = True) -> None:
+        """Preallocate ``traces[name]``: (n_ticks,) for one joint or ``per_joint=False``, else
+        (n_ticks, n)."""
+        ticks = self.ctx.n_ticks
+        shape = (ticks,) if self.n == 1 or not per_joint else (ticks, self.n)
+        for name in names:
+            self.traces[name] = np.zeros(shape)
+
     def reset(self) -> None:
         """Prepare for tick 0 and fill ``outbox`` with the initial values."""
         self.tau[:] = 0.0

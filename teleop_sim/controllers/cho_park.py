@@ -165,7 +165,7 @@ class ChoParkMaster(SiteController):
         self.f_h = JointForce(self.view, -1.0)
         self._in_fe = peer["f_e"].start
         self._o = [layout[n].start for n in ("x", "xd", "f_h", "f_e_echo")]
-        self.traces["f_h"] = np.zeros(ctx.n_ticks)
+        self.add_traces("f_h", per_joint=False)
 
     def reset(self) -> None:
         super().reset()
@@ -208,8 +208,7 @@ class ChoParkSlave(SiteController):
         self.f_e = JointForce(self.view, 1.0)
         self._i = [peer[n].start for n in ("x", "xd", "f_h", "f_e_echo")]
         self._o = [layout[n].start for n in ("x", "xd", "f_e")]
-        self.traces["f_e_dd"] = np.zeros(ctx.n_ticks)
-        self.traces["f_e"] = np.zeros(ctx.n_ticks)
+        self.add_traces("f_e_dd", "f_e", per_joint=False)
 
     def reset(self) -> None:
         super().reset()

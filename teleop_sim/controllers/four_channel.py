@@ -196,9 +196,7 @@ class _Side(SiteController):
         self.f_ext = np.zeros(self.n)
         # the paper's f_h / f_e both push *on* the arm: minus the force the arm exerts
         self._f1 = JointForce(self.view, -1.0) if self.scalar else None
-        shape = (ctx.n_ticks,) if self.scalar else (ctx.n_ticks, self.n)
-        self.traces["f_ext"] = np.zeros(shape)
-        self.traces["tau_cmd"] = np.zeros(shape)
+        self.add_traces("f_ext", "tau_cmd")
 
     def _external(self) -> np.ndarray:
         if self._f1 is not None:

@@ -68,10 +68,7 @@ class WaveMaster(SiteController):
         self.B_m = p.B_m
         self._v = peer["v"]
         self._u = layout["u"]
-        n = ctx.n_ticks
-        shape = (n,) if self.n == 1 else (n, self.n)
-        for name in ("u", "v", "F", "power"):
-            self.traces[name] = np.zeros(shape)
+        self.add_traces("u", "v", "F", "power")
         self.scalar = self.n == 1
 
     def reset(self) -> None:
@@ -119,10 +116,7 @@ class WaveSlave(SiteController):
         self._u = peer["u"]
         self._v = layout["v"]
         self.x_des = np.zeros(self.n)
-        n = ctx.n_ticks
-        shape = (n,) if self.n == 1 else (n, self.n)
-        for name in ("u", "v", "F", "xd_des", "x_des", "power"):
-            self.traces[name] = np.zeros(shape)
+        self.add_traces("u", "v", "F", "xd_des", "x_des", "power")
         self.scalar = self.n == 1
         self._xs = 0.0
 
