@@ -14,6 +14,7 @@ name                        shape      meaning
 ``*.x`` ``*.xd``            (N, 2)     tip position / velocity in the arm's base frame (m, m/s)
 ``master.f``                (N, 2)     force the operator applies to the master tip (world xy)
 ``slave.f``                 (N, 2)     force the slave tip exerts on the environment (world xy)
+``*.f3``                    (N, 3)     the same with z (3-D arms such as the Omni)
 ``*.f_joint``               (N, n)     the same mapped to joint space, Jᵀf
 ``slave.received.<sig>``    (N, ·)     master signal as received by the slave (and vice versa)
 ``channel.fwd_delay``       (N,)       delay of the packet sent at tick k (s; NaN if lost)
@@ -98,63 +99,26 @@ def _quat_rotate(quat: np.ndarray, v: np.ndarray) -> np.ndarray:
     return v + w * t + np.cross(u, t)
 
 
-def _generalized(world, view, q: np.ndarray, f_world: np.ndarray) -> np.ndarray:
-    """Jᵀ f per tick (N, n) from the arm's joint positions q (N, n).
+def _generalized(view, sd: np.ndarray, f_world: np.ndarray) -> np.ndarray:
+    """Jᵀ f per tick (N, n) at the tip, from recorded joint frames (vectorized, exact).
 
-    Constant J for slide arms; else the kinematics are recomputed per sample (~3 µs each).
+    For joint j with world axis a_j and anchor p_j (its body's recorded pose applied to the
+    joint's local axis and position): hinge τ_j = a_j · ((p_tip − p_j) × f), slide τ_j = a_j · f
+    — the columns of the tip Jacobian, J_j = a_j × (p_tip − p_j) or a_j.
     """
-    m = world.model
-    n = q.shape[0]
-    out = np.zeros((n, view.n))
-    jac = np.zeros((3, m.nv))
-    scratch = mujoco.MjData(m)
-    slide = all(jt == int(mujoco.mjtJoint.mjJNT_SLIDE) for jt in view.joint_types)
-    if slide:
-        mujoco.mj_kinematics(m, scratch)
-        mujoco.mj_comPos(m, scratch)
-        mujoco.mj_jacSite(m, scratch, jac, None, view.tip_site)
-        return f_world @ jac[:, view.dof_slice]
-    for k in range(n):
-        scratch.qpos[view.qpos_slice] = q[k]
-        mujoco.mj_kinematics(m, scratch)
-        mujoco.mj_comPos(m, scratch)
-        mujoco.mj_jacSite(m, scratch, jac, None, view.tip_site)
-        out[k] = f_world[k] @ jac[:, view.dof_slice]
+    tip = sd[:, view.rec_tip]
+    out = np.zeros((sd.shape[0], view.n))
+    for j, (pos_sl, quat_sl, hinge, axis_local, anchor_local) in enumerate(
+            view.rec_joint_frames):
+        quat = sd[:, quat_sl]
+        axis = _quat_rotate(quat, np.broadcast_to(axis_local, (sd.shape[0], 3)))
+        if hinge:
+            anchor = sd[:, pos_sl] + _quat_rotate(quat,
+                                                  np.broadcast_to(anchor_local, axis.shape))
+            out[:, j] = np.einsum("ni,ni->n", axis, np.cross(tip - anchor, f_world))
+        else:
+            out[:, j] = np.einsum("ni,ni->n", axis, f_world)
     return out
-
-
-class SignalTable(dict):
-    """``dict`` of named signals where some are computed on first access.
-
-    Joint-space forces of hinge arms need the kinematics of every sample (~4 µs each); a sweep
-    or benchmark that never reads them should not pay for them. ``lazy[name]`` is a function
-    returning the array; reading, iterating values or saving materializes it once.
-    """
-
-    def __init__(self, *args, **kwargs) -> None:
-        super().__init__(*args, **kwargs)
-        self.lazy: dict = {}
-
-    def add_lazy(self, name: str, compute) -> None:
-        self.lazy[name] = compute
-        super().__setitem__(name, None)
-
-    def __getitem__(self, name: str):
-        if name in self.lazy:
-            super().__setitem__(name, self.lazy.pop(name)())
-        return super().__getitem__(name)
-
-    def get(self, name, default=None):
-        return self[name] if name in self else default
-
-    def values(self):
-        return [self[k] for k in self]
-
-    def items(self):
-        return [(k, self[k]) for k in self]
-
-    def copy(self):
-        return {k: self[k] for k in self}
 
 
 @dataclass
@@ -192,7 +156,7 @@ class Result:
                     controllers, operator, external_force: np.ndarray,
                     events: list[dict]) -> Result:
         n = n_done
-        a = SignalTable({"t": np.arange(n) * dt})
+        a: dict[str, np.ndarray] = {"t": np.arange(n) * dt}
         sign = {"master": -1.0, "slave": 1.0}
         sd = record.sensordata[:n]
         for side, view in (("master", world.master), ("slave", world.slave)):
@@ -205,8 +169,8 @@ class Result:
             local = sd[:, view.force_adr:view.force_adr + 3]
             f_world = sign[side] * _quat_rotate(sd[:, view.rec_quat], local)
             a[f"{side}.f"] = f_world[:, :2].copy()
-            a.add_lazy(f"{side}.f_joint", lambda w=world, v=view, q=a[f"{side}.q"],
-                       f=f_world: _generalized(w, v, q, f))
+            a[f"{side}.f3"] = f_world
+            a[f"{side}.f_joint"] = _generalized(view, sd, f_world)
         for line, rx, layout, receiver in (
             ("fwd", record.rx_forward, controllers.master.layout, "slave"),
             ("bwd", record.rx_backward, controllers.slave.layout, "master"),
@@ -266,7 +230,7 @@ class Result:
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
         (out / "metrics.json").write_text(json.dumps(self.summary(), indent=2) + "\n")
-        np.savez_compressed(out / "trajectory.npz", **dict(self.arrays.items()))
+        np.savez_compressed(out / "trajectory.npz", **self.arrays)
         (out / "scenario.toml").write_text(dump_toml(self.scenario.raw))
         return out
 

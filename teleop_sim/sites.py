@@ -99,6 +99,12 @@ class ArmView:
         self.rec_tau = sensor_slice(model, [f"rec/tau/{j}_motor" for j in joints])
         self.rec_tip = sensor_slice(model, [f"rec/tip/{prefix}"])
         self.rec_quat = sensor_slice(model, [f"rec/quat/{sensor_site}"])
+        self.rec_joint_frames = [
+            (sensor_slice(model, [f"rec/jpos/{j}"]), sensor_slice(model, [f"rec/jquat/{j}"]),
+             model.jnt_type[model.joint(j).id] == mujoco.mjtJoint.mjJNT_HINGE,
+             model.jnt_axis[model.joint(j).id].copy(), model.jnt_pos[model.joint(j).id].copy())
+            for j in joints
+        ]
         self._jac = np.zeros((3, model.nv))
         self._jac_local = np.zeros((3, self.n))
         # views for the per-tick force rotation (stable: MjData buffers never move)
@@ -250,6 +256,13 @@ def _add_record_sensors(spec: mujoco.MjSpec, sensor_sites: list[str]) -> None:
     for site in sensor_sites:
         spec.add_sensor(name=f"rec/quat/{site}", type=mujoco.mjtSensor.mjSENS_FRAMEQUAT,
                         objtype=mujoco.mjtObj.mjOBJ_SITE, objname=site)
+    # the frame of each joint's body: with the joint's local axis and anchor this gives Jᵀf
+    # for every recorded tick after the run, vectorized (teleop_sim.result._generalized)
+    for kind, stype in (("jpos", mujoco.mjtSensor.mjSENS_FRAMEPOS),
+                        ("jquat", mujoco.mjtSensor.mjSENS_FRAMEQUAT)):
+        for joint in joints:
+            spec.add_sensor(name=f"rec/{kind}/{joint.name}", type=stype,
+                            objtype=mujoco.mjtObj.mjOBJ_XBODY, objname=joint.parent.name)
 
 
 def sensor_slice(model: mujoco.MjModel, names: list[str]) -> slice:

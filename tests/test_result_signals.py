@@ -109,3 +109,38 @@ def test_joint_space_external_force_on_a_rotary_arm() -> None:
     np.testing.assert_allclose(r["slave.qdd"][:, 0], tau_e / inertia, rtol=1e-9)
     np.testing.assert_allclose(r["slave.f_joint"][:, 0], -tau_e, atol=1e-9)
     assert r["slave.q"][-1, 0] > 0.03  # ½·1.69 rad/s²·(0.2 s)² = 0.034 rad: it moved
+
+
+def test_joint_space_forces_equal_jacobian_transpose_of_the_tip_force() -> None:
+    """``*.f_joint`` (vectorized from recorded joint frames) = J(q)ᵀ f with MuJoCo's own site
+    Jacobian at the recorded q, for planar hinge arms and the Omni's non-parallel axes.
+    Tolerance 1e-12 N·m: the two are the same product, up to rounding."""
+    import mujoco
+
+    from teleop_sim.sites import SiteBuild, build_world
+
+    for arm, q0 in (("planar_2dof", [0.7, -1.2]), ("omni", [0.3, 0.4, -0.6])):
+        side = {"arm": arm, "params": {}, "q0": q0}
+        data = scenario_dict(
+            scenario={"duration": 0.3},
+            master=side, slave=side,
+            operator={"space": "task", "impedance": {"mass": 0.2, "damping": 1.0,
+                                                     "stiffness": 0.0},
+                      "force": [{"kind": "sine", "amplitude": 1.0, "frequency": 2.0},
+                                {"kind": "constant", "value": 0.5, "axis": 1}]},
+            controller={"kind": "pd", "K": 2.0, "D1": 0.05, "D2": 0.05})
+        r = run(scenario_from_dict(data))
+        w = build_world(SiteBuild(arm, q0=q0), SiteBuild(arm, q0=q0), timestep=0.001,
+                        hand_mass=0.2)
+        m, d = w.model, w.data
+        jac = np.zeros((3, m.nv))
+        for k in (0, 57, 150, 299):
+            d.qpos[w.master.qpos_slice] = r["master.q"][k]
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
+            mujoco.mj_jacSite(m, d, jac, None, w.master.tip_site)
+            expected = jac[:, w.master.dof_slice].T @ r["master.f3"][k]
+            np.testing.assert_allclose(r["master.f_joint"][k], expected, atol=1e-12,
+                                       err_msg=f"{arm} tick {k}")
+        assert np.max(np.abs(r["master.f_joint"])) > 1e-3
+        np.testing.assert_array_equal(r["master.f3"][:, :2], r["master.f"])
