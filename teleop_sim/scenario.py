@@ -87,7 +87,7 @@ class SlaveConfig(SideConfig):
     """``[slave]``: the slave arm plus its tool and environment."""
 
     tool: str | None = Field(None, description="tool welded at the tip (models/tools), e.g. "
-                             "peg_disk; default: a 20 mm probe sphere")
+                             "peg_disk; default: a probe sphere of radius 20 mm")
     environment: EnvironmentConfig | None = None
     external_force: list[ForceProfileConfig] | ExternalForceConfig = Field(
         default_factory=list,
