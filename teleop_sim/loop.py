@@ -18,8 +18,9 @@ Step order of tick k (MuJoCo's Euler ``mj_step`` split into ``mj_step1`` / ``mj_
 6. ``mj_step2`` (acceleration, sensors f_k, integration to q_{k+1}); then substeps − 1 more
    ``mj_step``.
 7. record tick k: (q_k, q̇_k) as read in 1, and τ_k, q̈_k, f_k, tip pose of step 6.
-8. divergence check: non-finite state, ``[limits]`` exceeded, or a MuJoCo instability warning
-   stops the run, marks it diverged and keeps every tick recorded so far.
+8. divergence check (every 16 ticks and at the last): a non-finite state, a joint beyond
+   ``[limits]`` or a MuJoCo instability warning stops the run and marks it diverged; the run
+   keeps every tick up to the first offending one, found in the record.
 
 The recorder copies MuJoCo's raw buffers into preallocated arrays (a few µs a tick); named
 signals (``master.q``, ``slave.f`` ...) are cut from them after the run (:mod:`teleop_sim.result`).
