@@ -200,7 +200,7 @@ def test_cho_park_delay_separates_the_sets_for_a_light_grip() -> None:
 
 @pytest.mark.slow
 def test_cho_park_heavy_slave_chatters_through_the_sampled_force_loop() -> None:
-    # Why the files use m_s = m̄_s, and what another engineer saw ("against a 3e4 N/m wall the
+    # Why the files use m_s = m̄_s, and what the controller tests saw ("against a 3e4 N/m wall the
     # unstable set diverges even with zero delay"). With r_s = m_s/m̄_s > 1, eq. (7) shapes the
     # slave's inertia with (1 − r_s) f_e from a force sensor one sample old; against the wall
     # spring k_w that acts like a negative damping ≈ (r_s − 1) k_w Δt_eff next to the controlled
