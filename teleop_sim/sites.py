@@ -23,6 +23,7 @@ slice ``d.qpos[a:b]`` — a numpy view that stays valid for the whole run.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -111,6 +112,7 @@ class ArmView:
         self._xmat_sensor = data.site_xmat[self.sensor_site]
         self._force_local = data.sensordata[self.force_adr:self.force_adr + 3]
         self._force_world = np.zeros(3)
+        self._force_time = math.nan  # data.time of the last rotation (NaN: none yet)
 
     # --- tip kinematics (valid after mj_step1 / mj_forward of the current state) -------------
     def tip_position(self) -> np.ndarray:
@@ -131,10 +133,19 @@ class ArmView:
     def force_world(self) -> np.ndarray:
         """Force (3,) the arm exerts on its hand/tool body, world frame, N.
 
-        Returns an internal buffer, overwritten by the next call.
+        Returns an internal buffer, overwritten when the simulation time changes. A controller
+        and the operator's perception both read it every tick, so it is computed once per
+        physics state (keyed on ``data.time``, which every step advances).
         """
-        mujoco.mju_mulMatVec3(self._force_world, self._xmat_sensor, self._force_local)
+        now = self.data.time
+        if now != self._force_time:
+            mujoco.mju_mulMatVec3(self._force_world, self._xmat_sensor, self._force_local)
+            self._force_time = now
         return self._force_world
+
+    def invalidate(self) -> None:
+        """Forget cached per-state values (after changing MjData without stepping)."""
+        self._force_time = math.nan
 
     def force_buffer(self) -> np.ndarray:
         """The (3,) buffer :meth:`force_world` writes into (for views that follow it)."""
@@ -173,6 +184,8 @@ class World:
     def reset(self, master: SiteBuild, slave: SiteBuild) -> None:
         """Reset MjData to the initial state given by ``q0``/``qd0`` (zeros by default)."""
         mujoco.mj_resetData(self.model, self.data)
+        for view in (self.master, self.slave):
+            view.invalidate()
         for view, build in ((self.master, master), (self.slave, slave)):
             for arr, values, what in ((view.q, build.q0, "q0"), (view.qd, build.qd0, "qd0")):
                 if values is None:

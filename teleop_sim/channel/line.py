@@ -158,7 +158,6 @@ class DelayLine:
         self.held = np.full(n, -1, dtype=np.int64)
         self._out = self._initial.copy()
         self._ring = np.empty((1, self.width))
-        self._stamp = np.full(1, -1, dtype=np.int64)
         self._max_delay_ticks = 0
         self.reset()
 
@@ -183,9 +182,7 @@ class DelayLine:
         rows = self._max_delay_ticks + 1
         if self._ring.shape[0] != rows:
             self._ring = np.empty((rows, self.width))
-            self._stamp = np.empty(rows, dtype=np.int64)
         self._ring.fill(np.nan)
-        self._stamp.fill(-1)
         self._rows = rows
         held = self.held
         self.age[:] = np.where(held >= 0, (ticks - held) * self.dt, np.nan)
@@ -247,7 +244,6 @@ class DelayLine:
         """Packet sent at t = k·dt: copy ``payload`` (shape (width,)) into the ring."""
         row = k % self._rows
         self._ring[row] = payload
-        self._stamp[row] = k
         self._stamp_list[row] = k
 
     def receive(self, k: int) -> np.ndarray:
