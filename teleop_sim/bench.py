@@ -38,7 +38,7 @@ JSON (``teleop-sim bench --json``), one object:
   ``cum_us_per_tick``}] (cProfile of one run, top 12 by own time).
 - ``budgets``: {name: {``description``, ``value``, ``limit``, ``pass`` (bool, null if not
   measurable), ``case``}} for ``pd_2dof_peg_vs_floor`` (≤ 3), ``impedance_2dof_vs_floor``
-  (≤ 5), ``delay_10s_vs_1ms`` (run µs/ms ratio, ≤ 1.10), ``recording_overhead`` (worst case,
+  (≤ 5), ``delay_10s_vs_1ms`` (ratio of the two runs' ratios to their floors, ≤ 1.10), ``recording_overhead`` (worst case,
   ≤ 1.30).
 - ``all_pass``: every measurable budget passed (null if none was measurable).
 
@@ -332,7 +332,10 @@ def _budgets(cases: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
         elif b.name == "delay_10s_vs_1ms":
             short, long = ok("delay_1ms"), ok("delay_10s")
             if short and long:
-                value = long["run_us_per_ms"] / short["run_us_per_ms"]
+                # each run against the floor measured beside it: the same physics, so the ratio
+                # of ratios is the delay's own cost, free of the machine's speed drifting
+                # between the two cases on a shared machine
+                value = long["ratio_to_floor"] / short["ratio_to_floor"]
         elif b.name == "recording_overhead":
             ratios = {n: c["recording"]["ratio"] for n, c in cases.items()
                       if c["status"] == "ok" and c["recording"]["status"] == "ok"}
