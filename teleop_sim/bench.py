@@ -38,8 +38,8 @@ JSON (``teleop-sim bench --json``), one object:
   ``cum_us_per_tick``}] (cProfile of one run, top 12 by own time).
 - ``budgets``: {name: {``description``, ``value``, ``limit``, ``pass`` (bool, null if not
   measurable), ``case``}} for ``pd_2dof_peg_vs_floor`` (≤ 3), ``impedance_2dof_vs_floor``
-  (≤ 5), ``delay_10s_vs_1ms`` (ratio of the two runs' ratios to their floors, ≤ 1.10), ``recording_overhead`` (worst case,
-  ≤ 1.30).
+  (≤ 5), ``delay_10s_vs_1ms`` (ratio of the two runs' ratios to their floors, ≤ 1.10),
+  ``recording_overhead`` (worst case, ≤ 1.30).
 - ``all_pass``: every measurable budget passed (null if none was measurable).
 
 Budgets are reported, never asserted: this is a benchmark, not a test.
