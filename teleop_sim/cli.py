@@ -93,7 +93,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         if result.diverged and not _expects_divergence(sc):
             code = max(code, EXIT_DIVERGED)
         elif not result.passed:
-            code = max(code, EXIT_EXPECTATION) if code != EXIT_DIVERGED else code
+            code = max(code, EXIT_EXPECTATION)
         if recording_error:
             print(f"teleop-sim: {recording_error}", file=sys.stderr)
             code = EXIT_BAD_INPUT if code == EXIT_OK else code

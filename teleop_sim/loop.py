@@ -260,7 +260,7 @@ class Simulation:
             rec_rx_f[k] = rx_f
             rec_rx_b[k] = rx_b
             step2(m, d)
-            # record tick k (RunRecord.record_after_step, inlined: it runs every tick)
+            # record tick k into the RunRecord
             rec_sensor[k] = sensordata
             rec_qacc[k] = qacc
             rec_hand[k] = hand_force

@@ -45,7 +45,8 @@ def _delayed(x: np.ndarray, ticks: int) -> np.ndarray:
 
 
 def _norm_rows(a: np.ndarray) -> np.ndarray:
-    return np.sqrt(np.sum(np.atleast_2d(a.T).T ** 2, axis=1)) if a.ndim > 1 else np.abs(a)
+    """Euclidean norm of each row (|a| for a 1-D signal)."""
+    return np.sqrt(np.sum(a**2, axis=1)) if a.ndim > 1 else np.abs(a)
 
 
 def compute_metrics(result: Any, *, controllers: Any, operator: Any) -> dict[str, float]:

@@ -49,7 +49,8 @@ class RunRecord:
 
     ``sensordata`` carries q, q̇, τ, tip positions, interaction forces and sensor-site
     orientations (the ``rec/*`` sensors of :func:`teleop_sim.sites._add_record_sensors`), so a
-    tick costs one copy of it plus q̈, the hand force and the two received payloads.
+    tick costs one copy of it plus q̈, the hand force and the two received payloads (the loop
+    writes the rows itself: a method call per tick would cost more than the copies).
     """
 
     sensordata: np.ndarray
@@ -60,7 +61,6 @@ class RunRecord:
     geometry_every: int
     geom_xpos: np.ndarray  # (G, nbody, 3)
     geom_xquat: np.ndarray  # (G, nbody, 4) wxyz
-    hand_body: int = 0
 
     @classmethod
     def allocate(cls, world, channel, n: int, geometry_every: int) -> RunRecord:
@@ -73,16 +73,7 @@ class RunRecord:
             rx_backward=np.zeros((n, channel.backward.width)),
             geometry_every=geometry_every,
             geom_xpos=np.zeros((g, m.nbody, 3)), geom_xquat=np.zeros((g, m.nbody, 4)),
-            hand_body=world.master.body,
         )
-
-    def record_after_step(self, k: int, d: mujoco.MjData) -> None:
-        """Copy the buffers of step k (right after ``mj_step2``; the loop inlines this)."""
-        self.sensordata[k] = d.sensordata
-        self.qacc[k] = d.qacc
-        self.hand_xfrc[k] = d.xfrc_applied[self.hand_body, :3]
-        if k % self.geometry_every == 0:
-            self.record_geometry(k, d)
 
     def record_geometry(self, k: int, d: mujoco.MjData) -> None:
         """Body poses of tick k (a multiple of ``geometry_every``) for the 3D scene."""
