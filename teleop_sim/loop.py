@@ -301,39 +301,36 @@ class Simulation:
             events=self.events,
         )
 
-    def _out_of_limits(self, q: np.ndarray, qd: np.ndarray) -> bool:
-        """Any joint non-finite or beyond ``[limits]`` (|q_i| > max_abs_q, |q̇_i| > max_abs_qd)."""
+    def _limit_violation(self, q: np.ndarray, qd: np.ndarray) -> str | None:
+        """Why (q, q̇) is out of ``[limits]`` (non-finite, |q_i| > max_abs_q, |q̇_i| >
+        max_abs_qd), or None when it is within them."""
         lim = self.scenario.limits
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
-            return True
-        return bool(np.max(np.abs(q)) > lim.max_abs_q or np.max(np.abs(qd)) > lim.max_abs_qd)
+            return "non-finite state"
+        if np.max(np.abs(q), initial=0.0) > lim.max_abs_q:
+            return f"|q| exceeded {lim.max_abs_q}"
+        if np.max(np.abs(qd), initial=0.0) > lim.max_abs_qd:
+            return f"|q̇| exceeded {lim.max_abs_qd}"
+        return None
+
+    def _out_of_limits(self, q: np.ndarray, qd: np.ndarray) -> bool:
+        return self._limit_violation(q, qd) is not None
 
     def _first_bad_tick(self, rec: RunRecord, k: int, n_done: int) -> tuple[int, str]:
         """(ticks to keep, reason) after a divergence detected at tick k.
 
-        The recorded q, q̇ of ticks k−15 .. k are scanned for the first non-finite or
-        out-of-bounds one; if all are fine, the bad state is the one after tick k's step.
+        The recorded q, q̇ of ticks k−15 .. k are scanned for the first out-of-limits one; if
+        all are fine, the bad state is the one after tick k's step.
         """
-        lim = self.scenario.limits
-        views = (self.world.master, self.world.slave)
-        lo = max(0, k - 15)
-        for j in range(lo, k + 1):
-            for view in views:
-                q = rec.sensordata[j, view.rec_q]
-                qd = rec.sensordata[j, view.rec_qd]
-                if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
-                    return j, f"non-finite state at t = {j * self.dt:.4f} s"
-                if np.any(np.abs(q) > lim.max_abs_q):
-                    return j, f"|q| exceeded {lim.max_abs_q} at t = {j * self.dt:.4f} s"
-                if np.any(np.abs(qd) > lim.max_abs_qd):
-                    return j, f"|q̇| exceeded {lim.max_abs_qd} at t = {j * self.dt:.4f} s"
+        for j in range(max(0, k - 15), k + 1):
+            for view in (self.world.master, self.world.slave):
+                why = self._limit_violation(rec.sensordata[j, view.rec_q],
+                                            rec.sensordata[j, view.rec_qd])
+                if why is not None:
+                    return j, f"{why} at t = {j * self.dt:.4f} s"
         d = self.world.data
-        after = f"after the step at t = {k * self.dt:.4f} s"
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-            return n_done, f"non-finite state {after}"
-        if np.any(np.abs(d.qpos) > lim.max_abs_q):
-            return n_done, f"|q| exceeded {lim.max_abs_q} {after}"
-        return n_done, f"|q̇| exceeded {lim.max_abs_qd} {after}"
+        why = self._limit_violation(d.qpos, d.qvel)
+        return n_done, f"{why} after the step at t = {k * self.dt:.4f} s"
 
     # ----------------------------------------------------------------------------------------
     def _perception(self) -> Perception:
