@@ -17,12 +17,13 @@ Step order of tick k (MuJoCo's Euler ``mj_step`` split into ``mj_step1`` / ``mj_
    programmed environment force on the tool, Python-side environment forces.
 6. ``mj_step2`` (acceleration, sensors f_k, integration to q_{k+1}); then substeps − 1 more
    ``mj_step``.
-7. record tick k: (q_k, q̇_k) as read in 1, and τ_k, q̈_k, f_k, tip pose of step 6.
+7. record tick k: (q_k, q̇_k) as read in 1, and τ_k, q̈_k, f_k, tip pose of step 6 (what each
+   side received at tick k is in the channel's packet log, read back after the run).
 8. divergence check (every 16 ticks and at the last): a non-finite state, a joint beyond
    ``[limits]`` or a MuJoCo instability warning stops the run and marks it diverged; the run
    keeps every tick up to the first offending one, found in the record.
 
-The recorder copies MuJoCo's raw buffers into preallocated arrays (a few µs a tick); named
+The recorder copies MuJoCo's raw buffers into preallocated arrays (~1.5 µs a tick); named
 signals (``master.q``, ``slave.f`` ...) are cut from them after the run (:mod:`teleop_sim.result`).
 """
 
@@ -177,7 +178,7 @@ class Simulation:
         mv, sv = world.master, world.slave
         n = self.n_ticks
         dt = self.dt
-        rec = RunRecord.allocate(world, self.channel, n,
+        rec = RunRecord.allocate(world, n,
                                  geometry_every=max(1, round(1.0 / (sc.output.rerun_geometry_rate
                                                                     * dt))))
         fwd, bwd = self.channel.forward, self.channel.backward
@@ -208,7 +209,6 @@ class Simulation:
         qpos, qvel = d.qpos, d.qvel
         warn_ids = list(_BAD_WARNINGS)
         warn0 = d.warning.number[warn_ids].sum()
-        rec_rx_f, rec_rx_b = rec.rx_forward, rec.rx_backward
         rec_sensor, rec_qacc, rec_hand = rec.sensordata, rec.qacc, rec.hand_xfrc
         geometry_every = rec.geometry_every
         record_geometry = rec.record_geometry
@@ -257,8 +257,6 @@ class Simulation:
                 tool_force[:] = ext[k]
             if env_apply is not None:
                 env_apply(d)
-            rec_rx_f[k] = rx_f
-            rec_rx_b[k] = rx_b
             step2(m, d)
             # record tick k into the RunRecord
             rec_sensor[k] = sensordata

@@ -49,28 +49,25 @@ class RunRecord:
 
     ``sensordata`` carries q, q̇, τ, tip positions, interaction forces and sensor-site
     orientations (the ``rec/*`` sensors of :func:`teleop_sim.sites._add_record_sensors`), so a
-    tick costs one copy of it plus q̈, the hand force and the two received payloads (the loop
-    writes the rows itself: a method call per tick would cost more than the copies).
+    tick costs one copy of it plus q̈ and the hand force (the loop writes the rows itself: a
+    method call per tick would cost more than the copies). What each side received comes from
+    the channel's packet log after the run (:meth:`teleop_sim.channel.DelayLine.received`).
     """
 
     sensordata: np.ndarray
     qacc: np.ndarray
     hand_xfrc: np.ndarray  # (N, 3)
-    rx_forward: np.ndarray
-    rx_backward: np.ndarray
     geometry_every: int
     geom_xpos: np.ndarray  # (G, nbody, 3)
     geom_xquat: np.ndarray  # (G, nbody, 4) wxyz
 
     @classmethod
-    def allocate(cls, world, channel, n: int, geometry_every: int) -> RunRecord:
+    def allocate(cls, world, n: int, geometry_every: int) -> RunRecord:
         m = world.model
         g = n // geometry_every + 1
         return cls(
             sensordata=np.zeros((n, m.nsensordata)), qacc=np.zeros((n, m.nv)),
             hand_xfrc=np.zeros((n, 3)),
-            rx_forward=np.zeros((n, channel.forward.width)),
-            rx_backward=np.zeros((n, channel.backward.width)),
             geometry_every=geometry_every,
             geom_xpos=np.zeros((g, m.nbody, 3)), geom_xquat=np.zeros((g, m.nbody, 4)),
         )
@@ -162,13 +159,13 @@ class Result:
             a[f"{side}.f"] = f_world[:, :2].copy()
             a[f"{side}.f3"] = f_world
             a[f"{side}.f_joint"] = _generalized(view, sd, f_world)
-        for line, rx, layout, receiver in (
-            ("fwd", record.rx_forward, controllers.master.layout, "slave"),
-            ("bwd", record.rx_backward, controllers.slave.layout, "master"),
+        for line, ln, layout, receiver in (
+            ("fwd", channel.forward, controllers.master.layout, "slave"),
+            ("bwd", channel.backward, controllers.slave.layout, "master"),
         ):
+            rx = ln.received(n)
             for sig in layout.names():
-                a[f"{receiver}.received.{sig}"] = rx[:n, layout[sig]].copy()
-            ln = channel.forward if line == "fwd" else channel.backward
+                a[f"{receiver}.received.{sig}"] = rx[:, layout[sig]].copy()
             a[f"channel.{line}_delay"] = np.asarray(ln.delay[:n], dtype=float).copy()
             a[f"channel.{line}_lost"] = np.asarray(ln.lost[:n], dtype=float).copy()
             a[f"channel.{line}_age"] = np.asarray(ln.age[:n], dtype=float).copy()

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 
 import numpy as np
@@ -520,40 +519,30 @@ def test_missing_send_is_detected() -> None:
         line.receive(2)
 
 
-def _best_cost_per_tick(delays: tuple[float, ...], n: int = 20000, repeats: int = 5) -> list[float]:
-    """Best-of-`repeats` seconds per receive+send tick for each delay, measured interleaved."""
-    lines = [
-        DelayLine(
-            LINE.validate_python({"kind": "constant", "delay": d}),
-            dt=DT,
-            n_ticks=n,
-            width=8,
-            initial=np.zeros(8),
-            rng=np.random.default_rng(0),
-        )
-        for d in delays
-    ]
-    payload = np.ones(8)
-    best = [math.inf] * len(lines)
-    for _ in range(repeats):
-        for i, line in enumerate(lines):
-            line.reset()
-            start = time.perf_counter()
-            for k in range(n):
-                line.receive(k)
-                line.send(k, payload)
-            best[i] = min(best[i], (time.perf_counter() - start) / n)
-    return best
-
-
-def test_cost_per_tick_does_not_grow_with_delay() -> None:
-    short = make_line({"kind": "constant", "delay": 0.01}, n=20000)
-    long = make_line({"kind": "constant", "delay": 5.0}, n=20000)
-    assert short._ring.shape[0] == 11 and long._ring.shape[0] == 5001  # ring = max lag + 1
-    # A 500x longer delay must not cost more per tick. The bound 3x leaves room for timer noise
-    # on a shared machine (best of 5, interleaved); an O(delay) implementation would be ~500x.
-    cost_long, cost_short = _best_cost_per_tick((5.0, 0.01))
-    assert cost_long < 3.0 * cost_short
+def test_per_tick_work_does_not_grow_with_delay() -> None:
+    """A 500x longer delay keeps the same storage (one log row per tick) and the same per-tick
+    work: receive copies one row only when the held packet changes, so over a run it copies
+    once per new packet whatever the delay. (How long a tick takes is measured by
+    ``teleop-sim bench``, whose delay case compares 1 ms with 10 s; no timing is asserted here.)
+    """
+    n = 2000
+    copies = {}
+    for delay in (0.002, 1.0):
+        line = make_line({"kind": "constant", "delay": delay}, n=n)
+        assert line.sent.shape == (n, 1)
+        seen = []
+        for k in range(n):
+            out = line.receive(k)
+            seen.append(out.copy())
+            line.send(k, np.array([float(k)]))
+        copies[delay] = int(np.count_nonzero(np.diff(line.held) != 0))
+        # the log read back after the run equals what receive returned at every tick
+        np.testing.assert_array_equal(line.received(), np.array(seen))
+        lag = line.max_delay_ticks
+        assert lag == round(delay / DT)
+        np.testing.assert_array_equal(line.received()[lag:, 0], np.arange(n - lag))
+    # one new packet per tick once packets flow, on either line
+    assert copies == {d: n - round(d / DT) for d in copies}
 
 
 def test_module_docstring_example_is_a_valid_channel_table() -> None:

@@ -226,3 +226,68 @@ def test_rejects_inverted_damping_bounds() -> None:
                            controller={"damping": {"kind": "variable", "lower": 20, "upper": 5}})
     with pytest.raises(TeleopSimError, match="upper"):
         scenario_from_dict(data)
+
+
+@pytest.mark.parametrize("side", ["master", "slave"])
+def test_parallel_hinge_kinematics_equal_pinocchio_frame_calls(side: str) -> None:
+    """The step's fast branch for two hinges about base z (J and J̇ q̇ from Pinocchio's joint
+    origins by rigid-body kinematics) gives the same torques, packet and traces as the general
+    branch (Pinocchio's getFrameJacobian / getFrameClassicalAcceleration) at 50 random states
+    and inboxes. Tolerance 1e-12 relative to the torque scale: the two differ by the rounding of
+    a few products (measured ~1e-16)."""
+    import mujoco
+
+    from teleop_sim.loop import Simulation
+
+    sim = Simulation.build(scenario_from_dict(planar_scenario(duration=0.1)))
+    ctl = getattr(sim.controllers, side)
+    assert ctl._planar is not None  # the paper's arm takes the fast branch
+    d, m, view = sim.world.data, sim.world.model, ctl.view
+    rng = np.random.default_rng(7)
+    for k in range(50):
+        view.q[:] = rng.uniform(-2.5, 2.5, 2)
+        view.qd[:] = rng.uniform(-3.0, 3.0, 2)
+        d.xfrc_applied[view.body, :2] = rng.uniform(-5.0, 5.0, 2)
+        mujoco.mj_forward(m, d)
+        d.time += 1e-3  # a new physics state for the force cache
+        inbox = rng.uniform(-1.0, 1.0, ctl.peer.width)
+        out = []
+        for planar in (ctl._planar, None):
+            saved, ctl._planar = ctl._planar, planar
+            ctl._rate, ctl._prev_tick = 1.0, -1.0
+            ctl.step(k, k * 1e-3, inbox)
+            ctl._planar = saved
+            out.append(np.concatenate([ctl.tau, ctl.outbox, ctl._rows[k]]))
+        scale = max(1.0, float(np.max(np.abs(out[1]))))
+        np.testing.assert_allclose(out[0], out[1], rtol=0, atol=1e-12 * scale)
+
+
+def test_general_branch_for_arms_without_parallel_z_axes() -> None:
+    """The Phantom Omni with its elbow locked (base yaw about z, shoulder about −y) takes the
+    general branch, and keeps the target impedance (21) for the tip's (x, y): H z̈ + B ż =
+    F_tel + F_ext, with z̈ = J q̈ + J̇ q̇ from the Pinocchio model's frame functions at MuJoCo's
+    recorded q, q̇, q̈ (residual measured ~6e-15 N; tolerance 1e-6 N as above). Friction is
+    set to 0 (the law does not cancel Coulomb friction); the shoulder starts at 0.5 rad, away
+    from the pose where x does not depend on the shoulder."""
+    from teleop_sim.dynamics import ArmDynamics
+    from teleop_sim.loop import Simulation
+
+    data = planar_scenario(duration=0.5, timing="theory",
+                           controller={"damping": {"kind": "constant", "value": 5.0}})
+    for side in ("master", "slave"):
+        data[side] = {"arm": "omni", "lock": ["elbow"], "params": {"deadzone": 0.0},
+                      "q0": [0.0, 0.5]}
+    data["slave"]["qd0"] = [0.4, -0.6]
+    sim = Simulation.build(scenario_from_dict(data))
+    assert sim.controllers.master._planar is None and sim.controllers.slave._planar is None
+    r = sim.run()
+    assert r.completed
+    dyn = ArmDynamics.from_arm("omni", params={"deadzone": 0.0}, lock=["elbow"])
+    for side in ("master", "slave"):
+        q, qd, qdd = r[f"{side}.q"], r[f"{side}.qd"], r[f"{side}.qdd"]
+        zdd = np.array([dyn.planar_jacobian(q[k]) @ qdd[k] + dyn.planar_jdot_qdot(q[k], qd[k])
+                        for k in range(len(q))])
+        rhs = r[f"{side}.ctrl.F_tel"] + r[f"{side}.ctrl.F_ext"]
+        assert np.max(np.abs(rhs)) > 0.05  # the coupling acted (N)
+        B = r[f"{side}.ctrl.B"][:, None]
+        np.testing.assert_allclose(2.0 * zdd + B * r[f"{side}.xd"], rhs, rtol=0, atol=1e-6)

@@ -62,8 +62,8 @@ Example (TOML 1.0 inline tables must fit on one line; use a sub-table for long o
     # loss = { kind = "gilbert_elliott", p = 0.01, r = 0.25 }   # mean burst 1/r = 4 packets
 
 Cost per tick does not depend on the delay: delays, losses and the index of the held packet
-are drawn / computed for all ticks at :meth:`DelayLine.reset`; ``send`` writes one ring-buffer
-row and ``receive`` copies one row only when the held packet changes.
+are drawn / computed for all ticks at :meth:`DelayLine.reset`; ``send`` writes one row of the
+packet log and ``receive`` copies one row only when the held packet changes.
 """
 
 from __future__ import annotations

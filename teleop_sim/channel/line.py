@@ -2,12 +2,14 @@
 
 At :meth:`DelayLine.reset` the line draws the delay and the loss of every packet of the run and
 computes, for every receive tick k, the send tick ``held[k]`` of the packet the receiver holds
-(-1: still ``initial``). Per tick, :meth:`DelayLine.send` copies the payload into row
-``k mod R`` of a ring of R = max_delay_ticks + 1 rows and :meth:`DelayLine.receive` copies one
-row into the output buffer when ``held`` changes, so the cost does not grow with the delay.
+(-1: still ``initial``). Per tick, :meth:`DelayLine.send` copies the payload into row k of the
+packet log ``sent`` (n_ticks, width) and :meth:`DelayLine.receive` copies one row into the
+output buffer when ``held`` changes, so the cost does not grow with the delay.
 
-Why R rows suffice: ``held`` changes at tick k only to a packet j arriving at k, and
-k - j ≤ max_delay_ticks; row j is next overwritten by send(j + R), after receive(k).
+Why a log of the whole run rather than a ring of max_delay + 1 rows: each row is written once,
+so what the receiver held at every tick is ``sent[held[k]]`` after the run
+(:meth:`DelayLine.received`), bit-identical to what :meth:`receive` returned, without a per-tick
+copy into the run's record. It takes the memory that copy took (n_ticks · width floats).
 """
 
 from __future__ import annotations
@@ -157,7 +159,8 @@ class DelayLine:
         self.arrival = np.full(n, -1, dtype=np.int64)
         self.held = np.full(n, -1, dtype=np.int64)
         self._out = self._initial.copy()
-        self._ring = np.empty((1, self.width))
+        self.sent = np.full((n, self.width), np.nan)
+        """Packet log: row k is the payload sent at tick k (NaN until sent)."""
         self._max_delay_ticks = 0
         self.reset()
 
@@ -179,11 +182,7 @@ class DelayLine:
         else:
             lags = self._theory_schedule(ticks, delay_rng)
         self._max_delay_ticks = int(lags.max(initial=0))
-        rows = self._max_delay_ticks + 1
-        if self._ring.shape[0] != rows:
-            self._ring = np.empty((rows, self.width))
-        self._ring.fill(np.nan)
-        self._rows = rows
+        self.sent.fill(np.nan)
         held = self.held
         self.age[:] = np.where(held >= 0, (ticks - held) * self.dt, np.nan)
         self._out[:] = self._initial
@@ -191,7 +190,7 @@ class DelayLine:
         # Python ints for the per-tick lookups (numpy scalar indexing and comparison cost
         # several times more than list indexing)
         self._held_list = held.tolist()
-        self._stamp_list = [-1] * rows
+        self._sent_list = [False] * n
 
     def _packet_schedule(self, ticks: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Fill delay/arrival/held for packet timing; return lags (arrival - send) of packets."""
@@ -241,10 +240,9 @@ class DelayLine:
             )
 
     def send(self, k: int, payload: np.ndarray) -> None:
-        """Packet sent at t = k·dt: copy ``payload`` (shape (width,)) into the ring."""
-        row = k % self._rows
-        self._ring[row] = payload
-        self._stamp_list[row] = k
+        """Packet sent at t = k·dt: copy ``payload`` (shape (width,)) into ``sent[k]``."""
+        self.sent[k] = payload
+        self._sent_list[k] = True
 
     def receive(self, k: int) -> np.ndarray:
         """Payload (shape (width,)) of the newest packet by send time arrived by tick k.
@@ -255,17 +253,28 @@ class DelayLine:
         j = self._held_list[k]
         if j != self._current:
             if j >= 0:
-                row = j % self._rows
-                if self._stamp_list[row] != j:
+                if not self._sent_list[j]:
                     raise RuntimeError(
                         f"delay line: tick {k} needs the packet sent at tick {j}, which was not "
                         "sent (send(k) must be called for every tick, after receive(k))"
                     )
-                self._out[:] = self._ring[row]
+                self._out[:] = self.sent[j]
             else:
                 self._out[:] = self._initial
             self._current = j
         return self._out
+
+    def received(self, n: int | None = None) -> np.ndarray:
+        """What :meth:`receive` returned at ticks 0 .. n−1 (default: all), (n, width), new array.
+
+        Valid once those ticks have been received; rows are ``sent[held[k]]`` or ``initial``.
+        """
+        held = self.held[: self.n_ticks if n is None else n]
+        out = np.empty((held.size, self.width))
+        have = held >= 0
+        out[have] = self.sent[held[have]]
+        out[~have] = self._initial
+        return out
 
 
 @dataclass
