@@ -213,7 +213,8 @@ class Simulation:
         geometry_every = rec.geometry_every
         record_geometry = rec.record_geometry
         sensordata, qacc = d.sensordata, d.qacc
-        needs_force = perception.needs_force
+        # in task space the felt force is a live view of MjData (LoopPerception.create)
+        map_felt_force = perception.needs_force and joint_space
         task_space_perception = not joint_space
         vision = perception.slave_x is not None
         op_force = op.force
@@ -241,11 +242,12 @@ class Simulation:
                 hand_force[:] = hand_table[k]
             else:
                 perception.t = t
-                if task_space_perception:
-                    perception.update_task(mv, sv)
-                elif vision:
-                    perception.slave_x[:] = sv.q
-                if needs_force:
+                if vision:
+                    if task_space_perception:
+                        perception.update_task(mv, sv)
+                    else:
+                        perception.slave_x[:] = sv.q
+                if map_felt_force:
                     perception.update_force(mv, joint_space)
                 hand_force[:] = push(op_force(k, perception))
             if has_ext:
@@ -406,7 +408,7 @@ class LoopPerception(Perception):
             d = world.data
             master_x = d.site_xpos[mv.tip_site, :2]
             master_xd = d.sensordata[mv.vel_adr:mv.vel_adr + 2]
-            master_f = mv.force_buffer()[:2]  # force_world() writes here: no copy per tick
+            master_f = mv.force_buffer()[:2]  # a view of MjData: current with no copy
         slave_dim = mv.n if space == "joint" else 2  # the slave seen in the operator's space
         p = cls(t=0.0, master_x=master_x, master_xd=master_xd, master_f=master_f,
                 slave_x=np.zeros(slave_dim) if vision else None)
@@ -424,9 +426,9 @@ class LoopPerception(Perception):
     def update_force(self, mv, joint_space: bool) -> None:
         # what the operator feels: the force the master exerts on the hand (Perception's
         # convention); Imaida's f_m is its negative
-        f = mv.force_world()  # in task space master_f is a view of this buffer
+        # (in task space master_f is already a view of it: nothing to do)
         if joint_space:
-            self.master_f[:] = mv.generalized(f)
+            self.master_f[:] = mv.generalized(mv.force_world())
 
 
 def run(scenario: Scenario, progress: ProgressCallback | None = None) -> Result:

@@ -23,7 +23,6 @@ slice ``d.qpos[a:b]`` — a numpy view that stays valid for the whole run.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -108,11 +107,11 @@ class ArmView:
         ]
         self._jac = np.zeros((3, model.nv))
         self._jac_local = np.zeros((3, self.n))
-        # views for the per-tick force rotation (stable: MjData buffers never move)
-        self._xmat_sensor = data.site_xmat[self.sensor_site]
-        self._force_local = data.sensordata[self.force_adr:self.force_adr + 3]
-        self._force_world = np.zeros(3)
-        self._force_time = math.nan  # data.time of the last rotation (NaN: none yet)
+        # The interaction force in world axes is the linear part of cfrc_int of the sensor's
+        # body (MuJoCo's force sensor is that force rotated into the site frame); a view of it
+        # costs nothing per tick (rotating the sensor reading back cost ~0.7 µs per read).
+        sensor_body = int(model.site_bodyid[self.sensor_site])
+        self._force_world = data.cfrc_int[sensor_body, 3:6]
 
     # --- tip kinematics (valid after mj_step1 / mj_forward of the current state) -------------
     def tip_position(self) -> np.ndarray:
@@ -133,22 +132,17 @@ class ArmView:
     def force_world(self) -> np.ndarray:
         """Force (3,) the arm exerts on its hand/tool body, world frame, N.
 
-        Returns an internal buffer, overwritten when the simulation time changes. A controller
-        and the operator's perception both read it every tick, so it is computed once per
-        physics state (keyed on ``data.time``, which every step advances).
+        A view of ``MjData.cfrc_int[body, 3:6]``: the linear part of the body's interaction
+        force with its parent (the arm's last link), which MuJoCo's force sensor on the body's
+        site reads rotated into the site frame (equal to rotating that reading back to ~1e-15 N;
+        tested). MuJoCo computes it in the acceleration stage (``mj_rnePostConstraint``, run
+        because the world has force sensors), so after ``mj_step1`` it still holds the last
+        physics step's force, like the sensor. Valid for the whole run (MjData never moves).
         """
-        now = self.data.time
-        if now != self._force_time:
-            mujoco.mju_mulMatVec3(self._force_world, self._xmat_sensor, self._force_local)
-            self._force_time = now
         return self._force_world
 
-    def invalidate(self) -> None:
-        """Forget cached per-state values (after changing MjData without stepping)."""
-        self._force_time = math.nan
-
     def force_buffer(self) -> np.ndarray:
-        """The (3,) buffer :meth:`force_world` writes into (for views that follow it)."""
+        """The (3,) array :meth:`force_world` returns (for views that follow it)."""
         return self._force_world
 
     def generalized(self, force_world: np.ndarray) -> np.ndarray:
@@ -184,8 +178,6 @@ class World:
     def reset(self, master: SiteBuild, slave: SiteBuild) -> None:
         """Reset MjData to the initial state given by ``q0``/``qd0`` (zeros by default)."""
         mujoco.mj_resetData(self.model, self.data)
-        for view in (self.master, self.slave):
-            view.invalidate()
         for view, build in ((self.master, master), (self.slave, slave)):
             for arr, values, what in ((view.q, build.q0, "q0"), (view.qd, build.qd0, "qd0")):
                 if values is None:

@@ -464,7 +464,7 @@ def test_rotary_elbow_with_lever() -> None:
 
     The model mass is M̄ = I_elbow / l2² = 6.04 kg (the paper's identified value, 1e-12), and
     every tick's joint torque is l2·τ of (5)-(6) on x = l2 θ, ẋ, ẍ and f = (Jᵀ F)/l2 (1e-12:
-    the same arithmetic in another order).
+    the same arithmetic in another order; forces ~0.5 N).
     """
     lever = 0.3
     data = scenario_dict(scenario={"duration": 0.3})
@@ -492,5 +492,17 @@ def test_rotary_elbow_with_lever() -> None:
     want = np.array([g.torques(*row)[0] for row in zip(x, v, a, f, rx[0], rx[1], rxx[0], rxx[1],
                                                          strict=True)])
     np.testing.assert_allclose(r["master.tau"][:, 0], lever * want, rtol=0, atol=1e-12)
-    # the force used at tick k is the sensor of step k − 1, mapped to the tip: −Jᵀ F / l2
-    np.testing.assert_allclose(f[1:], r["master.f_joint"][:-1, 0] / lever, rtol=0, atol=1e-12)
+    # the force used at tick k is the hand force of physics step k − 1 (world frame, the
+    # recorded f3 of tick k − 1) mapped through tick k's Jacobian: Jᵀ F / l2 with
+    # Jᵀ F = a · ((p_tip − p_elbow) × F) about the elbow's fixed world axis a
+    d, elbow = sim.world.data, sim.world.model.joint("master/elbow").id
+    axis_z, pivot = float(d.xaxis[elbow][2]), d.xanchor[elbow][:2]
+    assert abs(axis_z) == 1.0  # a planar elbow: the z part of the cross product is all of it
+    arm = r["master.x"][1:] - pivot
+    force = r["master.f3"][:-1]
+    torque = axis_z * (arm[:, 0] * force[:, 1] - arm[:, 1] * force[:, 0])
+    np.testing.assert_allclose(f[1:], torque / lever, rtol=0, atol=1e-12)
+    # and at the same tick it is the recorded joint force (the mapping agrees with the record)
+    same = axis_z * ((r["master.x"] - pivot)[:, 0] * r["master.f3"][:, 1]
+                     - (r["master.x"] - pivot)[:, 1] * r["master.f3"][:, 0])
+    np.testing.assert_allclose(same, r["master.f_joint"][:, 0], rtol=0, atol=1e-12)

@@ -102,3 +102,26 @@ def test_locking_makes_a_one_dof_rig() -> None:
     )
     assert w.master.n == 1 and w.slave.n == 1
     assert w.master.info.joints == ("shoulder",)
+
+
+def test_force_world_is_the_force_sensor_rotated_to_world() -> None:
+    """force_world() (a view of cfrc_int) equals the site force sensor's reading rotated by the
+    site's orientation, on both sides, while the arms are driven and the hand pushed (so the
+    force is not just gravity). Tolerance 1e-12 N: the rotation's round-off on forces of ~10 N
+    (measured ~2e-15)."""
+    w = build_world(SiteBuild("planar_2dof"), SiteBuild("planar_2dof"), timestep=0.001,
+                    hand_mass=0.2)
+    m, d = w.model, w.data
+    checked = 0
+    for k in range(500):
+        w.master.ctrl[:] = [np.sin(0.02 * k), -0.5]
+        w.slave.ctrl[:] = [0.3, np.cos(0.03 * k)]
+        d.xfrc_applied[w.master.body, :3] = [3.0 * np.sin(0.01 * k), -2.0, 1.0]
+        d.xfrc_applied[w.slave.body, :3] = [-1.5, 2.0 * np.cos(0.02 * k), 0.0]
+        mujoco.mj_step(m, d)
+        for view in (w.master, w.slave):
+            local = d.sensordata[view.force_adr:view.force_adr + 3]
+            rotated = d.site_xmat[view.sensor_site].reshape(3, 3) @ local
+            np.testing.assert_allclose(view.force_world(), rotated, rtol=0, atol=1e-12)
+            checked += float(np.linalg.norm(rotated)) > 1.0
+    assert checked > 950  # hand and tool pushed: forces of newtons, not round-off

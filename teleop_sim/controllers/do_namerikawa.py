@@ -281,7 +281,6 @@ class _FR4CSide(SiteController):
         self.estimate_rate = isinstance(rate, EstimatedDelayRate)
         self.rate_alpha = (1.0 - math.exp(-ctx.dt / rate.time_constant)
                            if self.estimate_rate else 0.0)
-        self._zero = np.zeros(2)
         # Per-tick views of the Pinocchio buffers that computeAllTerms fills in place (Eigen
         # members of Data: allocated once by createData, never reallocated).
         self._M = self.data.M
@@ -289,26 +288,12 @@ class _FR4CSide(SiteController):
         # the tip position: a view of data.oMf[fid] that updateFramePlacement refreshes in place
         self._tip_view = self.data.oMf[self.fid].translation
         self._planar = _parallel_z_hinges(self.model, self.fid)
-        if self._planar is not None:
-            (self._s1, self._s2), (self._o1x, self._o1y) = self._planar
-            self._o2_view = self.data.oMi[2].translation
-        own_force = "F_op" if master else "F_e"
-        self._o_z = layout["z"].start
-        self._o_zd = layout["zd"].start
-        self._o_f = layout[own_force].start
-        self._o_tick = layout["tick"].start
-        if (self._o_z, self._o_zd, self._o_f, self._o_tick, layout.width) != (0, 2, 4, 6, 7):
-            # step() writes the outbox in one slice assignment in this order (_layout's)
-            raise RuntimeError(f"fr4c_impedance: unexpected outbox layout {layout}")
-        # byte views for _PACK_*: tau (a contiguous view of MjData.ctrl) and outbox are never
-        # rebound and their memory never moves, so the views stay valid for the whole run
-        self._tau_bytes = memoryview(self.tau).cast("B")
-        self._outbox_bytes = memoryview(self.outbox).cast("B")
-        peer_force = "F_e" if master else "F_op"
-        self._i_z = peer["z"].start
-        self._i_zd = peer["zd"].start
-        self._i_f = peer[peer_force].start
-        self._i_tick = peer["tick"].start
+        (s1, s2), (o1x, o1y) = self._planar or ((0.0, 0.0), (0.0, 0.0))
+        # step() packs and unpacks packets in _layout's order: z, ż, force, tick
+        own_force, peer_force = ("F_op", "F_e") if master else ("F_e", "F_op")
+        for lay, force in ((layout, own_force), (peer, peer_force)):
+            if lay.fields != _layout(force).fields:
+                raise RuntimeError(f"fr4c_impedance: unexpected packet layout {lay.fields}")
         n = ctx.n_ticks
         # one (n, 8) row per tick, written in a single assignment; the traces are column views
         # of it (the loop copies them out, so their non-contiguity does not leak)
@@ -316,7 +301,18 @@ class _FR4CSide(SiteController):
         rows = self._rows
         self.traces = {"B": rows[:, 0], "delay_rate": rows[:, 1], "F_tel": rows[:, 2:4],
                        "F_ext": rows[:, 4:6], "zdd_target": rows[:, 6:8]}
-        self._rows_bytes = memoryview(rows).cast("B")
+        (kp0, kp1), (kd0, kd1), (kf0, kf1), (h0, h1) = self._gains
+        # Everything step() reads but never changes, unpacked from one tuple per tick (one
+        # attribute load instead of ~30). tau (a contiguous view of MjData.ctrl), outbox and
+        # rows are never rebound and their memory never moves, so the byte views for _PACK_*
+        # stay valid for the whole run.
+        self._hot = (
+            self.model, self.data, self.fid, self.view.q, self.view.qd, self._tip_view,
+            self.data.oMi[2].translation if self._planar else None, self._M, self._nle,
+            self.view.force_world, self.sigma, s1, s2, o1x, o1y,
+            kp0, kp1, kd0, kd1, kf0, kf1, h0, h1, *self.joint_damping,
+            memoryview(self.tau).cast("B"), memoryview(self.outbox).cast("B"),
+            memoryview(rows).cast("B"))
         self._rate = 1.0
         self._prev_tick = -1.0
         self._start = 0.0
@@ -332,52 +328,34 @@ class _FR4CSide(SiteController):
         p, q = self._tip()
         jac = pin.computeFrameJacobian(self.model, self.data, q, self.fid, _LWA)
         zd = jac[:2] @ self.view.qd
-        o = self.outbox
-        o[self._o_z:self._o_z + 2] = p[:2]
-        o[self._o_zd:self._o_zd + 2] = zd
-        o[self._o_f:self._o_f + 2] = 0.0
-        o[self._o_tick] = -1.0  # "no packet sent yet": the receiver does not estimate Ṫ on it
+        # z, ż, own force 0, tick −1: "no packet sent yet", the receiver does not estimate Ṫ
+        # on it
+        self.outbox[:] = [*p[:2], *zd, 0.0, 0.0, -1.0]
         self._rate = 1.0
         self._prev_tick = -1.0
         if self.variable and not self.is_master:
             self._start = float(p[self.axis])
-
-    def damping(self, k: int, inbox: np.ndarray, own: tuple[float, float]) -> float:
-        """b̃ of (27)-(29) for this tick (the master uses the received slave position).
-
-        step() inlines the same computation (with the cubic precomputed) for speed.
-        """
-        if not self.variable:
-            return self.b_const
-        if self.is_master:
-            zy = float(inbox[self._i_z + self.axis])
-            if k == 0:
-                self._start = zy  # the slave's start, as the initial packet tells it
-        else:
-            zy = own[self.axis]
-        return variable_damping(zy - self._start, self.b_lo, self.b_hi, self.z_max)
 
     def step(self, k: int, t: float, inbox: np.ndarray) -> None:
         # Hot path (once per side per tick). One computeAllTerms pass gives M (crba), C q̇ + g
         # (nonLinearEffects), the joint placements, velocities and the q̈ = 0 accelerations, and
         # the joint Jacobians; the tip's position, J̇ q̇ and J are read off it without further
         # passes. The 2x2 algebra runs on Python floats (numpy on 2-vectors costs ~1 µs an op).
-        model, data, fid = self.model, self.data, self.fid
-        q = self.view.q
-        qd = self.view.qd
+        (model, data, fid, q, qd, tip, o2, mass, nle, force_world, sg, s1, s2, o1x, o1y,
+         kp0, kp1, kd0, kd1, kf0, kf1, h0, h1, d0, d1, tau_bytes, outbox_bytes,
+         rows_bytes) = self._hot
         v0, v1 = qd.tolist()
         pin.computeAllTerms(model, data, q, qd)
         pin.updateFramePlacement(model, data, fid)
-        zx, zy, _ = self._tip_view.tolist()
-        if self._planar is not None:
+        zx, zy, _ = tip.tolist()
+        if o2 is not None:
             # both axes along ±z of the base (see _parallel_z_hinges): J and J̇ q̇ follow from
             # Pinocchio's joint-2 origin o2 and tip p by rigid-body kinematics, ω_i = s_i q̇_i:
             #   J e_i = s_i ẑ × (p − o_i),   J̇ q̇ = Σ_i ω_i ẑ × (ż − v_oi),
             #   v_o1 = 0,   v_o2 = ω_1 ẑ × (o2 − o1),   ẑ × (x, y) = (−y, x)
             # Equal to the general branch's frame calls to ~1e-16 (tested) at a quarter of
             # their cost.
-            o2x, o2y, _ = self._o2_view.tolist()
-            s1, s2, o1x, o1y = self._s1, self._s2, self._o1x, self._o1y
+            o2x, o2y, _ = o2.tolist()
             j00, j10 = s1 * (o1y - zy), s1 * (zx - o1x)
             j01, j11 = s2 * (o2y - zy), s2 * (zx - o2x)
             vx = j00 * v0 + j01 * v1
@@ -393,29 +371,30 @@ class _FR4CSide(SiteController):
             vx = j00 * v0 + j01 * v1
             vy = j10 * v0 + j11 * v1
         # upper triangle of M (the one crba fills)
-        (m00, m01), (_, m11) = self._M.tolist()
-        n0, n1 = self._nle.tolist()
+        (m00, m01), (_, m11) = mass.tolist()
+        n0, n1 = nle.tolist()
 
-        fwx, fwy, _ = self.view.force_world().tolist()
-        sg = self.sigma
+        fwx, fwy, _ = force_world().tolist()
         # own force in the paper's sign: F_op = −(force on the hand), F_e = force on the tool
         fx, fy = -sg * fwx, -sg * fwy
 
-        inb = inbox.tolist()
+        # the peer's packet: z, ż, its force, its tick stamp (layout checked in __init__)
+        zhx, zhy, vhx, vhy, fhx, fhy, stamp = inbox.tolist()
         # delay rate 1 − Ṫ of the line this side receives (24)-(25)
-        stamp = inb[self._i_tick]
         if self.estimate_rate:
             if stamp >= 0.0 and self._prev_tick >= 0.0:
                 self._rate += self.rate_alpha * ((stamp - self._prev_tick) - self._rate)
             self._prev_tick = stamp
         r = min(max(self._rate, 0.0), 2.0)
 
-        # b̃ of (27)-(29), as damping() / variable_damping() but with the cubic precomputed
+        # b̃ of (27)-(29) with the cubic's coefficients precomputed (as variable_damping)
         if self.variable:
             if self.is_master:
-                zb = inb[self._i_z + self.axis]
+                # the received slave position, from the slave's start as the first packet
+                # tells it
+                zb = zhy if self.axis else zhx
                 if k == 0:
-                    self._start = zb  # the slave's start, as the initial packet tells it
+                    self._start = zb
             else:
                 zb = zy if self.axis else zx
             zb -= self._start
@@ -429,13 +408,6 @@ class _FR4CSide(SiteController):
                 b = g0 + zb * (g1 + zb * (g2 + zb * g3))
         else:
             b = self.b_const
-        i = self._i_z
-        zhx, zhy = inb[i], inb[i + 1]
-        i = self._i_zd
-        vhx, vhy = inb[i], inb[i + 1]
-        i = self._i_f
-        fhx, fhy = inb[i], inb[i + 1]
-        (kp0, kp1), (kd0, kd1), (kf0, kf1), (h0, h1) = self._gains
         # (23)-(24): K_d = (1 − Ṫ) K̄_d acting on dẑ/dt − ż with dẑ/dt = (1 − Ṫ) ż(t − T)
         tel_x = kp0 * (zhx - zx) + r * kd0 * (r * vhx - vx)
         tel_y = kp1 * (zhy - zy) + r * kd1 * (r * vhy - vy)
@@ -463,15 +435,12 @@ class _FR4CSide(SiteController):
             a0 = j00 * wx + j10 * wy
             a1 = j01 * wx + j11 * wy
         # (18): τ = M q̈* + C q̇ + g + D q̇ − σ Jᵀ F_own
-        d0, d1 = self.joint_damping
-        _PACK_TAU(self._tau_bytes, 0,
+        _PACK_TAU(tau_bytes, 0,
                   m00 * a0 + m01 * a1 + n0 + d0 * v0 - sg * (j00 * fx + j10 * fy),
                   m01 * a0 + m11 * a1 + n1 + d1 * v1 - sg * (j01 * fx + j11 * fy))
-
         # outbox order z, zd, own force, tick (checked against the layout in __init__)
-        _PACK_OUTBOX(self._outbox_bytes, 0, zx, zy, vx, vy, fx, fy, float(k))
-        _PACK_ROW(self._rows_bytes, k * _ROW_BYTES,
-                  b, r, tel_x, tel_y, ext_x, ext_y, zdd_x, zdd_y)
+        _PACK_OUTBOX(outbox_bytes, 0, zx, zy, vx, vy, fx, fy, float(k))
+        _PACK_ROW(rows_bytes, k * _ROW_BYTES, b, r, tel_x, tel_y, ext_x, ext_y, zdd_x, zdd_y)
 
 
 @register("fr4c_impedance", DoNamerikawaParams)
