@@ -30,6 +30,7 @@ signals (``master.q``, ``slave.f`` ...) are cut from them after the run (:mod:`t
 from __future__ import annotations
 
 import math
+import struct
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -48,6 +49,8 @@ from .scenario import Scenario
 from .sites import SiteBuild, World, build_world
 
 ProgressCallback = Callable[[int, int], None]
+
+_PACK_3D = struct.Struct("3d").pack_into
 
 _BAD_WARNINGS = (
     int(mujoco.mjtWarning.mjWARN_BADQPOS),
@@ -217,7 +220,10 @@ class Simulation:
         map_felt_force = perception.needs_force and joint_space
         task_space_perception = not joint_space
         vision = perception.slave_x is not None
-        op_force = op.force
+        op_force, op_values = op.force, op.force_values
+        # xfrc_applied[body, :3] is contiguous and MjData never moves: one pack_into a tick
+        hand_bytes = memoryview(hand_force).cast("B")
+        pack_hand = _PACK_3D
         step1, step2, step = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step
         isfinite = math.isfinite
         last = n - 1
@@ -249,7 +255,11 @@ class Simulation:
                         perception.slave_x[:] = sv.q
                 if map_felt_force:
                     perception.update_force(mv, joint_space)
-                hand_force[:] = push(op_force(k, perception))
+                if joint_space:
+                    hand_force[:] = push(op_force(k, perception))
+                else:
+                    # the planar tip force is the hand body's world force (x, y, 0)
+                    pack_hand(hand_bytes, 0, *op_values(k, perception), 0.0)
             if has_ext:
                 tool_force[:] = ext[k]
             elif map_ext is not None:

@@ -79,12 +79,21 @@ class RunRecord:
         self.geom_xquat[j] = d.xquat
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise a × b of (N, 3) arrays or a (3,) constant. Component arithmetic: np.cross
+    spends most of its time converting and moving axes (~3x slower on (20000, 3))."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
+
+
 def _quat_rotate(quat: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotate vectors v (N, 3) by unit quaternions (N, 4) wxyz."""
+    """Rotate vectors v ((N, 3), or one (3,) vector for every row) by unit quaternions (N, 4)
+    wxyz: v + w t + u × t with t = 2 u × v (u the vector part)."""
     w = quat[:, :1]
     u = quat[:, 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    t = 2.0 * _cross(u, v)
+    return v + w * t + _cross(u, t)
 
 
 def _generalized(view, sd: np.ndarray, f_world: np.ndarray) -> np.ndarray:
@@ -99,11 +108,10 @@ def _generalized(view, sd: np.ndarray, f_world: np.ndarray) -> np.ndarray:
     for j, (pos_sl, quat_sl, hinge, axis_local, anchor_local) in enumerate(
             view.rec_joint_frames):
         quat = sd[:, quat_sl]
-        axis = _quat_rotate(quat, np.broadcast_to(axis_local, (sd.shape[0], 3)))
+        axis = _quat_rotate(quat, axis_local)
         if hinge:
-            anchor = sd[:, pos_sl] + _quat_rotate(quat,
-                                                  np.broadcast_to(anchor_local, axis.shape))
-            out[:, j] = np.einsum("ni,ni->n", axis, np.cross(tip - anchor, f_world))
+            anchor = sd[:, pos_sl] + _quat_rotate(quat, anchor_local)
+            out[:, j] = np.einsum("ni,ni->n", axis, _cross(tip - anchor, f_world))
         else:
             out[:, j] = np.einsum("ni,ni->n", axis, f_world)
     return out

@@ -16,6 +16,8 @@ the master base frame) with kg, N·s/m, N/m.
 from __future__ import annotations
 
 import math
+import struct
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -161,6 +163,11 @@ class Operator:
         self._dims = range(self.dim)
         self._damping_l = self._damping.tolist()
         self._stiffness_l = self._stiffness.tolist()
+        # muscle is C-contiguous (a copy) and never rebound: its byte view stays valid
+        self._muscle_bytes = memoryview(self.muscle).cast("B")
+        self._pack_row = struct.Struct(f"{self.dim}d").pack_into
+        self._row_bytes = 8 * self.dim
+        self._vals = [0.0] * self.dim
         self.reset(np.zeros(self.dim))
 
     def reset(self, rest_position: np.ndarray) -> None:
@@ -205,29 +212,36 @@ class Operator:
     def force(self, k: int, perception: Perception) -> np.ndarray:
         """Force (dim,) on the hand at tick k: τ_op - b_op ∘ ẋ_m - c_op ∘ (x_m - rest).
 
-        Returns the same buffer every tick (valid until the next call). Computed on Python
-        floats: for 1-3 components that is several times cheaper than numpy ufuncs on tiny
-        arrays, and this runs every tick; indexed element writes are the cheapest way back into
-        the numpy rows.
+        Returns the same buffer every tick (valid until the next call); :meth:`force_values`
+        gives the same numbers as Python floats.
         """
-        out, dims = self._out, self._dims
+        out = self._out
+        vals = self.force_values(k, perception)
+        for i in self._dims:
+            out[i] = vals[i]
+        return out
+
+    def force_values(self, k: int, perception: Perception) -> Sequence[float]:
+        """:meth:`force` as dim Python floats (valid until the next call), for the loop.
+
+        Computed on Python floats: for 1-3 components that is several times cheaper than numpy
+        ufuncs on tiny arrays, and this runs every tick; the task force goes into its row of
+        ``muscle`` in one ``struct.pack_into`` (indexed numpy writes cost ~0.08 µs each).
+        """
         task = self._task
         if task is not None:
             muscle = task.forces(k, perception)
             if self._has_profiles:
                 muscle = [p + f for p, f in zip(self._profiles[k].tolist(), muscle, strict=True)]
-            row = self.muscle[k]
-            for i in dims:
-                row[i] = muscle[i]
+            self._pack_row(self._muscle_bytes, k * self._row_bytes, *muscle)
             self.phase_index[k] = task.index
         else:
             muscle = self.muscle[k].tolist()
-        if self._passive:
-            x, xd = perception.master_x.tolist(), perception.master_xd.tolist()
-            damping, stiffness, rest = self._damping_l, self._stiffness_l, self._rest_l
-            for i in dims:
-                out[i] = muscle[i] - damping[i] * xd[i] - stiffness[i] * (x[i] - rest[i])
-        else:
-            for i in dims:
-                out[i] = muscle[i]
-        return out
+        if not self._passive:
+            return muscle
+        x, xd = perception.master_x.tolist(), perception.master_xd.tolist()
+        damping, stiffness, rest = self._damping_l, self._stiffness_l, self._rest_l
+        vals = self._vals  # a loop into a kept list: ~2x cheaper than a comprehension here
+        for i in self._dims:
+            vals[i] = muscle[i] - damping[i] * xd[i] - stiffness[i] * (x[i] - rest[i])
+        return vals
