@@ -99,19 +99,16 @@ def _quat_rotate(quat: np.ndarray, v: np.ndarray) -> np.ndarray:
 def _generalized(view, sd: np.ndarray, f_world: np.ndarray) -> np.ndarray:
     """Jᵀ f per tick (N, n) at the tip, from recorded joint frames (vectorized, exact).
 
-    For joint j with world axis a_j and anchor p_j (its body's recorded pose applied to the
-    joint's local axis and position): hinge τ_j = a_j · ((p_tip − p_j) × f), slide τ_j = a_j · f
-    — the columns of the tip Jacobian, J_j = a_j × (p_tip − p_j) or a_j.
+    For joint j with world axis a_j and anchor p_j (recorded by the ``rec/jaxis``,
+    ``rec/janchor`` sensors of a site on the joint): hinge τ_j = a_j · ((p_tip − p_j) × f),
+    slide τ_j = a_j · f — the columns of the tip Jacobian, J_j = a_j × (p_tip − p_j) or a_j.
     """
     tip = sd[:, view.rec_tip]
     out = np.zeros((sd.shape[0], view.n))
-    for j, (pos_sl, quat_sl, hinge, axis_local, anchor_local) in enumerate(
-            view.rec_joint_frames):
-        quat = sd[:, quat_sl]
-        axis = _quat_rotate(quat, axis_local)
+    for j, (anchor_sl, axis_sl, hinge) in enumerate(view.rec_joint_frames):
+        axis = sd[:, axis_sl]
         if hinge:
-            anchor = sd[:, pos_sl] + _quat_rotate(quat, anchor_local)
-            out[:, j] = np.einsum("ni,ni->n", axis, _cross(tip - anchor, f_world))
+            out[:, j] = np.einsum("ni,ni->n", axis, _cross(tip - sd[:, anchor_sl], f_world))
         else:
             out[:, j] = np.einsum("ni,ni->n", axis, f_world)
     return out

@@ -99,10 +99,10 @@ class ArmView:
         self.rec_tau = sensor_slice(model, [f"rec/tau/{j}_motor" for j in joints])
         self.rec_tip = sensor_slice(model, [f"rec/tip/{prefix}"])
         self.rec_quat = sensor_slice(model, [f"rec/quat/{sensor_site}"])
+        # per joint: (world anchor slice, world axis slice, is a hinge)
         self.rec_joint_frames = [
-            (sensor_slice(model, [f"rec/jpos/{j}"]), sensor_slice(model, [f"rec/jquat/{j}"]),
-             model.jnt_type[model.joint(j).id] == mujoco.mjtJoint.mjJNT_HINGE,
-             model.jnt_axis[model.joint(j).id].copy(), model.jnt_pos[model.joint(j).id].copy())
+            (sensor_slice(model, [f"rec/janchor/{j}"]), sensor_slice(model, [f"rec/jaxis/{j}"]),
+             model.jnt_type[model.joint(j).id] == mujoco.mjtJoint.mjJNT_HINGE)
             for j in joints
         ]
         self._jac = np.zeros((3, model.nv))
@@ -261,13 +261,19 @@ def _add_record_sensors(spec: mujoco.MjSpec, sensor_sites: list[str]) -> None:
     for site in sensor_sites:
         spec.add_sensor(name=f"rec/quat/{site}", type=mujoco.mjtSensor.mjSENS_FRAMEQUAT,
                         objtype=mujoco.mjtObj.mjOBJ_SITE, objname=site)
-    # the frame of each joint's body: with the joint's local axis and anchor this gives Jᵀf
-    # for every recorded tick after the run, vectorized (teleop_sim.result._generalized)
-    for kind, stype in (("jpos", mujoco.mjtSensor.mjSENS_FRAMEPOS),
-                        ("jquat", mujoco.mjtSensor.mjSENS_FRAMEQUAT)):
+    # each joint's anchor and axis in the world: a site on the joint (its z axis along the
+    # joint axis) read by framepos / framezaxis gives Jᵀf for every recorded tick after the run,
+    # vectorized and with no rotation to undo (teleop_sim.result._generalized)
+    for joint in joints:
+        axis = np.asarray(joint.axis, dtype=float)
+        quat = np.zeros(4)
+        mujoco.mju_quatZ2Vec(quat, axis / np.linalg.norm(axis))
+        joint.parent.add_site(name=f"rec/joint/{joint.name}", pos=joint.pos, quat=quat)
+    for kind, stype in (("janchor", mujoco.mjtSensor.mjSENS_FRAMEPOS),
+                        ("jaxis", mujoco.mjtSensor.mjSENS_FRAMEZAXIS)):
         for joint in joints:
             spec.add_sensor(name=f"rec/{kind}/{joint.name}", type=stype,
-                            objtype=mujoco.mjtObj.mjOBJ_XBODY, objname=joint.parent.name)
+                            objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"rec/joint/{joint.name}")
 
 
 def sensor_slice(model: mujoco.MjModel, names: list[str]) -> slice:

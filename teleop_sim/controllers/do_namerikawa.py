@@ -285,7 +285,7 @@ class _FR4CSide(SiteController):
         # members of Data: allocated once by createData, never reallocated).
         self._M = self.data.M
         self._nle = self.data.nle
-        # the tip position: a view of data.oMf[fid] that updateFramePlacement refreshes in place
+        # the tip position: a view of data.oMf[fid], refreshed in place by updateFramePlacements
         self._tip_view = self.data.oMf[self.fid].translation
         self._planar = _parallel_z_hinges(self.model, self.fid)
         (s1, s2), (o1x, o1y) = self._planar or ((0.0, 0.0), (0.0, 0.0))
@@ -346,7 +346,8 @@ class _FR4CSide(SiteController):
          rows_bytes) = self._hot
         v0, v1 = qd.tolist()
         pin.computeAllTerms(model, data, q, qd)
-        pin.updateFramePlacement(model, data, fid)
+        # the plural form returns None: the singular one builds a Python SE3 we would discard
+        pin.updateFramePlacements(model, data)
         zx, zy, _ = tip.tolist()
         if o2 is not None:
             # both axes along ±z of the base (see _parallel_z_hinges): J and J̇ q̇ follow from
@@ -381,11 +382,18 @@ class _FR4CSide(SiteController):
         # the peer's packet: z, ż, its force, its tick stamp (layout checked in __init__)
         zhx, zhy, vhx, vhy, fhx, fhy, stamp = inbox.tolist()
         # delay rate 1 − Ṫ of the line this side receives (24)-(25)
+        r = self._rate
         if self.estimate_rate:
-            if stamp >= 0.0 and self._prev_tick >= 0.0:
-                self._rate += self.rate_alpha * ((stamp - self._prev_tick) - self._rate)
+            prev = self._prev_tick
+            if stamp >= 0.0 and prev >= 0.0:
+                r += self.rate_alpha * ((stamp - prev) - r)
+                self._rate = r
             self._prev_tick = stamp
-        r = min(max(self._rate, 0.0), 2.0)
+        # clipped to [0, 2] (comparisons: min/max calls cost more)
+        if r < 0.0:
+            r = 0.0
+        elif r > 2.0:
+            r = 2.0
 
         # b̃ of (27)-(29) with the cubic's coefficients precomputed (as variable_damping)
         if self.variable:
@@ -420,7 +428,7 @@ class _FR4CSide(SiteController):
         # (16): q̈* = J⁻¹ (z̈* − J̇ q̇)
         rx, ry = zdd_x - ax, zdd_y - ay
         det = j00 * j11 - j01 * j10
-        if abs(det) > SINGULAR_DET:
+        if det > SINGULAR_DET or det < -SINGULAR_DET:
             a0 = (j11 * rx - j01 * ry) / det
             a1 = (-j10 * rx + j00 * ry) / det
         else:
