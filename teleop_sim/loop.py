@@ -206,7 +206,7 @@ class Simulation:
         env_apply = world.environment.apply if world.environment is not None else None
         push = self._hand_force_mapper()
         hand_table = self._static_hand_forces(push)
-        substeps = self.substeps
+        extra_steps = range(self.substeps - 1)  # full mj_steps after the tick's mj_step2
         lim_q2 = sc.limits.max_abs_q ** 2
         lim_qd2 = sc.limits.max_abs_qd ** 2
         qpos, qvel = d.qpos, d.qvel
@@ -223,6 +223,7 @@ class Simulation:
         op_force, op_values = op.force, op.force_values
         # xfrc_applied[body, :3] is contiguous and MjData never moves: one pack_into a tick
         hand_bytes = memoryview(hand_force).cast("B")
+        rec_hand_bytes = memoryview(rec_hand).cast("B")
         pack_hand = _PACK_3D
         step1, step2, step = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step
         isfinite = math.isfinite
@@ -257,9 +258,13 @@ class Simulation:
                     perception.update_force(mv, joint_space)
                 if joint_space:
                     hand_force[:] = push(op_force(k, perception))
+                    rec_hand[k] = hand_force
                 else:
-                    # the planar tip force is the hand body's world force (x, y, 0)
-                    pack_hand(hand_bytes, 0, *op_values(k, perception), 0.0)
+                    # the planar tip force is the hand body's world force (x, y, 0), and its
+                    # record: two pack_into (~0.1 µs each) instead of array assignments
+                    fx, fy = op_values(k, perception)
+                    pack_hand(hand_bytes, 0, fx, fy, 0.0)
+                    pack_hand(rec_hand_bytes, 24 * k, fx, fy, 0.0)
             if has_ext:
                 tool_force[:] = ext[k]
             elif map_ext is not None:
@@ -273,10 +278,9 @@ class Simulation:
             # record tick k into the RunRecord
             rec_sensor[k] = sensordata
             rec_qacc[k] = qacc
-            rec_hand[k] = hand_force
             if k % geometry_every == 0:
                 record_geometry(k, d)
-            for _ in range(substeps - 1):
+            for _ in extra_steps:
                 step(m, d)
             # divergence: checked every 16 ticks (a per-tick check costs ~1 µs); on a hit the
             # first offending tick is found in the record and the run ends there
@@ -296,6 +300,8 @@ class Simulation:
                     progress(k, n)
         wall = time.perf_counter() - wall0
         n_done = k + 1 if n else 0
+        if hand_table is not None:
+            rec_hand[:n_done] = hand_table[:n_done]  # a function of time only: not per tick
         if diverged and reason.startswith("non-finite"):
             n_done, reason = self._first_bad_tick(rec, k, n_done)
         for t_phase, phase in op.events:

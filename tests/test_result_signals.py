@@ -144,3 +144,38 @@ def test_joint_space_forces_equal_jacobian_transpose_of_the_tip_force() -> None:
                                        err_msg=f"{arm} tick {k}")
         assert np.max(np.abs(r["master.f_joint"])) > 1e-3
         np.testing.assert_array_equal(r["master.f3"][:, :2], r["master.f"])
+
+
+def test_operator_hand_force_is_what_the_hand_body_received() -> None:
+    """``operator.hand_force`` is the world force the loop applied to the hand body, on each of
+    its three paths: a profile-only operator (forces precomputed, recorded after the run), a
+    joint-space passive hand on the linear rig (slide along x: F = (τ, 0, 0)) and a task-space
+    scripted operator (packed per tick): τ_op − b ∘ ẋ_m − c ∘ (x_m − rest) from the recorded
+    muscle force and master state (1e-12: the same arithmetic)."""
+    from tests.test_ctrl_do_namerikawa import Q0
+
+    step = [{"kind": "step", "value": 2.0, "start": 0.1, "stop": 10.0}]
+    profile = _run(operator={"impedance": {"mass": 0.2}, "force": step})
+    np.testing.assert_array_equal(profile["operator.hand_force"][:, 0],
+                                  np.where(profile["t"] >= 0.1, 2.0, 0.0))
+    np.testing.assert_array_equal(profile["operator.hand_force"][:, 1:], 0.0)
+
+    joint = _run(operator={"impedance": {"mass": 0.2, "damping": 2.0, "stiffness": 20.0},
+                           "force": step})
+    q, qd = joint["master.q"][:, 0], joint["master.qd"][:, 0]
+    want = joint["operator.muscle"][:, 0] - 2.0 * qd - 20.0 * (q - q[0])
+    np.testing.assert_allclose(joint["operator.hand_force"][:, 0], want, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(joint["operator.hand_force"][:, 1:], 0.0)
+    assert np.max(np.abs(q - q[0])) > 1e-3  # the passive terms acted
+
+    task = _run(
+        master={"arm": "planar_2dof", "params": {}, "q0": Q0},
+        slave={"arm": "planar_2dof", "params": {}, "q0": Q0},
+        operator={"space": "task", "impedance": {"mass": 0.2, "damping": 3.0},
+                  "task": {"phases": [{"name": "push", "target": [0.3, 0.02],
+                                       "stiffness": 50.0, "max_force": 2.0}]}})
+    applied = task["operator.hand_force"]
+    np.testing.assert_allclose(applied[:, :2], task["operator.muscle"] - 3.0 * task["master.xd"],
+                               rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(applied[:, 2], 0.0)
+    assert np.max(np.abs(applied)) > 0.5  # a real push (N)
