@@ -211,7 +211,8 @@ class Simulation:
         lim_qd2 = sc.limits.max_abs_qd ** 2
         qpos, qvel = d.qpos, d.qvel
         warn_ids = list(_BAD_WARNINGS)
-        warn0 = d.warning.number[warn_ids].sum()
+        warn_numbers = d.warning.number  # a live view of MjData's warning counters
+        warn0 = warn_numbers[warn_ids].sum()
         rec_sensor, rec_qacc, rec_hand = rec.sensordata, rec.qacc, rec.hand_xfrc
         geometry_every = rec.geometry_every
         record_geometry = rec.record_geometry
@@ -293,7 +294,7 @@ class Simulation:
                     diverged = True
                     reason = "non-finite or out-of-bounds state ([limits] max_abs_q/max_abs_qd)"
                     break
-                if d.warning.number[warn_ids].sum() != warn0:
+                if warn_numbers[warn_ids].sum() != warn0:
                     diverged, reason = True, f"MuJoCo instability warning at t = {t:.4f} s"
                     break
                 if progress is not None and k % every < 16:

@@ -161,6 +161,10 @@ class DelayLine:
         self._out = self._initial.copy()
         self.sent = np.full((n, self.width), np.nan)
         """Packet log: row k is the payload sent at tick k (NaN until sent)."""
+        # never rebound: their byte views stay valid
+        self._sent_bytes = memoryview(self.sent).cast("B")
+        self._out_bytes = memoryview(self._out).cast("B")
+        self._row_bytes = 8 * self.width
         self._max_delay_ticks = 0
         self.reset()
 
@@ -258,7 +262,9 @@ class DelayLine:
                         f"delay line: tick {k} needs the packet sent at tick {j}, which was not "
                         "sent (send(k) must be called for every tick, after receive(k))"
                     )
-                self._out[:] = self.sent[j]
+                # a byte copy of the row through memoryviews (~0.07 µs under out[:] = sent[j])
+                w = self._row_bytes
+                self._out_bytes[:] = self._sent_bytes[j * w:j * w + w]
             else:
                 self._out[:] = self._initial
             self._current = j

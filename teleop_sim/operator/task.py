@@ -406,20 +406,27 @@ class TaskRunner:
             return math.sqrt(sum([v * v for v in vec]))
         return vec[g.component]
 
-    @staticmethod
-    def _holds(g: _Guard, x: float) -> bool:
-        op = g.op
-        if op == 0:
-            return x > g.threshold
-        if op == 1:
-            return x >= g.threshold
-        if op == 2:
-            return x < g.threshold
-        return x <= g.threshold
-
     def _advance(self, k: int, perception) -> None:
+        # runs every tick: the time signals (the common guards) and the comparison are inlined
+        # (each method call costs ~0.07 µs)
         for g in self._current.guards:
-            if self._holds(g, self._signal(g, k, perception)):
+            src = g.source
+            if src == 0:
+                x = k * self.dt
+            elif src == 1:
+                x = (k - self.entry_tick) * self.dt
+            else:
+                x = self._signal(g, k, perception)
+            op, threshold = g.op, g.threshold
+            if op == 0:
+                holds = x > threshold
+            elif op == 1:
+                holds = x >= threshold
+            elif op == 2:
+                holds = x < threshold
+            else:
+                holds = x <= threshold
+            if holds:
                 g.count += 1
                 if g.count > g.dwell_ticks:
                     self._enter(g.target, k)
