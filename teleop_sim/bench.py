@@ -29,7 +29,8 @@ JSON (``teleop-sim bench --json``), one object:
   :data:`FULL_DURATION_CAP` s); ``versions``: python, numpy, mujoco, pinocchio, teleop_sim;
   ``platform``; ``cpus``.
 - ``cases``: {name: case}; a case has ``status`` (``ok`` | ``skipped`` | ``error``), ``reason``
-  (why skipped/error, else ""), ``scenario``, ``description``, and when ok: ``sim_time_s``,
+  (why skipped/error, else ""), ``scenario``, ``description``, and when ok: ``samples``
+  (measurements the minima are taken over: ``repeat``, times 3 for the delay pair), ``sim_time_s``,
   ``ticks``, ``substeps``, ``diverged``, ``build_s``, ``floor_us_per_ms``,
   ``rest_floor_us_per_ms``, ``loop_us_per_ms``,
   ``run_us_per_ms``, ``rtf``, ``ratio_to_floor`` (run/floor), ``loop_ratio_to_floor``,
@@ -69,7 +70,7 @@ FULL_DURATION_CAP = 20.0
 """s: the full benchmark runs each scenario for its own duration, at most this long."""
 QUICK_DURATION = 0.5
 """s simulated per run with ``--quick``."""
-FULL_REPEAT, QUICK_REPEAT = 3, 5
+FULL_REPEAT, QUICK_REPEAT = 5, 5
 
 
 @dataclass(frozen=True)
@@ -81,6 +82,9 @@ class BenchCase:
     description: str
     overrides: tuple[str, ...] = ()
     record: bool = True
+    samples: int = 1
+    """Measurements per repetition: the delay pair is compared at a ~1 % effect, below the
+    noise of a shared machine, so its cheap 1-DOF runs are sampled more often."""
 
 
 def _delay(seconds: float) -> tuple[str, ...]:
@@ -96,9 +100,9 @@ CASES: tuple[BenchCase, ...] = (
     BenchCase("impedance_2dof", "do_namerikawa_free",
               "Do & Namerikawa task-space impedance with Pinocchio terms (free motion)"),
     BenchCase("delay_1ms", "imaida_sim_case2", "pd_1dof with 1 ms delays", _delay(0.001),
-              record=False),
+              record=False, samples=3),
     BenchCase("delay_10s", "imaida_sim_case2", "pd_1dof with 10 s delays", _delay(10.0),
-              record=False),
+              record=False, samples=3),
 )
 
 
@@ -200,6 +204,7 @@ class _Prepared:
     result: Any = None
     rec_error: str = ""
     error: str = ""
+    samples: int = 0  # measurements kept in best (the warm-up is not counted)
 
 
 def prepare_case(case: BenchCase, duration: float | None) -> _Prepared | dict[str, Any]:
@@ -247,6 +252,7 @@ def measure_once(p: _Prepared) -> None:
         best["floor"] = min(best["floor"], _replay_floor(sim.world, state0, result,
                                                          sim.substeps))
         p.result = result
+        p.samples += 1
     except Exception as exc:  # the bench reports a failing case and goes on with the others
         p.error = f"{type(exc).__name__}: {exc}"
         return
@@ -273,7 +279,7 @@ def summarize_case(p: _Prepared, profile: bool = False) -> dict[str, Any]:
     run = _us_per_ms(best["run"], done_s)
     loop = _us_per_ms(best["loop"], done_s)
     out.update(
-        sim_time_s=done_s, ticks=int(result["t"].size),
+        samples=p.samples, sim_time_s=done_s, ticks=int(result["t"].size),
         substeps=p.scenario.scenario.substeps, diverged=bool(result.diverged),
         build_s=best["build"], floor_us_per_ms=floor, rest_floor_us_per_ms=rest_floor,
         loop_us_per_ms=loop, run_us_per_ms=run,
@@ -390,14 +396,16 @@ def run_bench(*, quick: bool = False, duration: float | None = None, repeat: int
     if ready:
         measure_once(ready[0])  # warm-up (first-call costs, caches); its timings are dropped
         ready[0].best = dict.fromkeys(ready[0].best, math.inf)
+        ready[0].samples = 0
     # interleaved: repetition r of every case before repetition r + 1 of any, so slow phases
     # of a noisy machine hit all cases alike and the best-of-N minima stay comparable
     for r in range(reps):
         for p in ready:
             if progress is not None:
                 progress(f"{p.case.name} ({r + 1}/{reps})")
-            if not p.error:
-                measure_once(p)
+            for _ in range(p.case.samples):
+                if not p.error:
+                    measure_once(p)
     results = {name: summarize_case(e, profile) if isinstance(e, _Prepared) else e
                for name, e in entries.items()}
     budgets = _budgets(results)

@@ -17,7 +17,7 @@ from teleop_sim.cli import main
 TOP_KEYS = {"schema", "quick", "repeat", "duration_s", "versions", "platform", "cpus", "cases",
             "budgets", "all_pass"}
 CASE_KEYS = {"status", "reason", "scenario", "description"}
-OK_KEYS = CASE_KEYS | {"sim_time_s", "ticks", "substeps", "diverged", "build_s",
+OK_KEYS = CASE_KEYS | {"samples", "sim_time_s", "ticks", "substeps", "diverged", "build_s",
                        "floor_us_per_ms", "rest_floor_us_per_ms", "loop_us_per_ms",
                        "run_us_per_ms", "rtf",
                        "ratio_to_floor", "loop_ratio_to_floor", "recording"}
@@ -40,6 +40,9 @@ def test_bench_quick_json_has_the_documented_keys(capsys: pytest.CaptureFixture[
             continue
         assert set(case) == OK_KEYS, name
         assert set(case["recording"]) == RECORDING_KEYS
+        # minima over repeat × the case's samples per repetition (the warm-up not counted)
+        per_rep = {c.name: c.samples for c in bench.CASES}[name]
+        assert case["samples"] == report["repeat"] * per_rep, name
         if not case["diverged"]:  # a diverged run stops early and is normalised by its length
             assert case["sim_time_s"] == pytest.approx(bench.QUICK_DURATION, abs=1e-12)
         # the figures are one measurement seen three ways: µs/ms · RTF = 1000 µs/ms exactly

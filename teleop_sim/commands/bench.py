@@ -25,7 +25,7 @@ def add_parser(sub: Any) -> None:
                    help="short runs (0.5 s simulated, best of 5): a few seconds, for CI")
     p.add_argument("--duration", type=float, default=None,
                    help="simulated seconds per run (default: each scenario's, at most 20 s)")
-    p.add_argument("--repeat", type=int, default=None, help="repetitions, best of (default 3)")
+    p.add_argument("--repeat", type=int, default=None, help="repetitions, best of (default 5)")
     p.add_argument("--case", dest="cases", action="append", default=None,
                    choices=[c.name for c in CASES], help="only this case (repeatable)")
     p.add_argument("--profile", action="store_true",
