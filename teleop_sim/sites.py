@@ -242,8 +242,10 @@ def _add_record_sensors(spec: mujoco.MjSpec, sensor_sites: list[str]) -> None:
 
     ``rec/q/<joint>``, ``rec/qd/<joint>`` (position/velocity stage: computed in ``mj_step1`` at
     the tick's state), ``rec/tau/<actuator>`` (acceleration stage), ``rec/tip/<side>`` (tip
-    position, world) and ``rec/quat/<site>`` (orientation of the force-sensor sites, to rotate
-    their site-frame forces to the world after the run).
+    position, world), ``rec/quat/<site>`` (orientation of the force-sensor sites, to rotate
+    their site-frame forces to the world after the run) and, on a site ``rec/joint/<joint>``
+    added on each joint (z axis along the joint axis), ``rec/janchor/<joint>`` and
+    ``rec/jaxis/<joint>`` (the joint's anchor and axis in the world, for Jᵀf after the run).
     """
     joints = [j for j in spec.joints
               if j.type in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)]
