@@ -229,19 +229,30 @@ def test_rejects_inverted_damping_bounds() -> None:
 
 
 @pytest.mark.parametrize("side", ["master", "slave"])
-def test_parallel_hinge_kinematics_equal_pinocchio_frame_calls(side: str) -> None:
+def test_parallel_hinge_kinematics_equal_pinocchio_frame_calls(side: str, monkeypatch) -> None:
     """The step's fast branch for two hinges about base z (J and J̇ q̇ from Pinocchio's joint
     origins by rigid-body kinematics) gives the same torques, packet and traces as the general
     branch (Pinocchio's getFrameJacobian / getFrameClassicalAcceleration) at 50 random states
-    and inboxes. Tolerance 1e-12 relative to the torque scale: the two differ by the rounding of
-    a few products (measured ~1e-16)."""
+    and inboxes. Tolerance 1e-12 relative to the torque scale: the two may differ by the
+    rounding of a few products (measured: bit-identical here, Pinocchio uses the same relation
+    v_p = v_o + ω × (p − o))."""
     import mujoco
+    import pinocchio
+
+    frame_calls = []
+    jacobian = pinocchio.getFrameJacobian
+
+    def counted(*args):
+        frame_calls.append(1)
+        return jacobian(*args)
+
+    monkeypatch.setattr(pinocchio, "getFrameJacobian", counted)
 
     from teleop_sim.loop import Simulation
 
     sim = Simulation.build(scenario_from_dict(planar_scenario(duration=0.1)))
     ctl = getattr(sim.controllers, side)
-    assert ctl._planar is not None  # the paper's arm takes the fast branch
+    assert ctl._planar is not None and ctl._hot[6] is not None  # the paper's arm: fast branch
     d, m, view = sim.world.data, sim.world.model, ctl.view
     rng = np.random.default_rng(7)
     for k in range(50):
@@ -252,14 +263,15 @@ def test_parallel_hinge_kinematics_equal_pinocchio_frame_calls(side: str) -> Non
         d.time += 1e-3  # a new physics state for the force cache
         inbox = rng.uniform(-1.0, 1.0, ctl.peer.width)
         out = []
-        for planar in (ctl._planar, None):
-            saved, ctl._planar = ctl._planar, planar
+        for fast in (True, False):
+            ctl._hot = ctl._hot_constants(fast_planar=fast)
             ctl._rate, ctl._prev_tick = 1.0, -1.0
             ctl.step(k, k * 1e-3, inbox)
-            ctl._planar = saved
             out.append(np.concatenate([ctl.tau, ctl.outbox, ctl._rows[k]]))
+
         scale = max(1.0, float(np.max(np.abs(out[1]))))
         np.testing.assert_allclose(out[0], out[1], rtol=0, atol=1e-12 * scale)
+    assert len(frame_calls) == 50  # the general branch ran once per state, the fast one never
 
 
 def test_general_branch_for_arms_without_parallel_z_axes() -> None:

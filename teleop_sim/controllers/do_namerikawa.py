@@ -288,7 +288,6 @@ class _FR4CSide(SiteController):
         # the tip position: a view of data.oMf[fid], refreshed in place by updateFramePlacements
         self._tip_view = self.data.oMf[self.fid].translation
         self._planar = _parallel_z_hinges(self.model, self.fid)
-        (s1, s2), (o1x, o1y) = self._planar or ((0.0, 0.0), (0.0, 0.0))
         # step() packs and unpacks packets in _layout's order: z, ż, force, tick
         own_force, peer_force = ("F_op", "F_e") if master else ("F_e", "F_op")
         for lay, force in ((layout, own_force), (peer, peer_force)):
@@ -301,21 +300,28 @@ class _FR4CSide(SiteController):
         rows = self._rows
         self.traces = {"B": rows[:, 0], "delay_rate": rows[:, 1], "F_tel": rows[:, 2:4],
                        "F_ext": rows[:, 4:6], "zdd_target": rows[:, 6:8]}
-        (kp0, kp1), (kd0, kd1), (kf0, kf1), (h0, h1) = self._gains
-        # Everything step() reads but never changes, unpacked from one tuple per tick (one
-        # attribute load instead of ~30). tau (a contiguous view of MjData.ctrl), outbox and
-        # rows are never rebound and their memory never moves, so the byte views for _PACK_*
-        # stay valid for the whole run.
-        self._hot = (
-            self.model, self.data, self.fid, self.view.q, self.view.qd, self._tip_view,
-            self.data.oMi[2].translation if self._planar else None, self._M, self._nle,
-            self.view.force_world, self.sigma, s1, s2, o1x, o1y,
-            kp0, kp1, kd0, kd1, kf0, kf1, h0, h1, *self.joint_damping,
-            memoryview(self.tau).cast("B"), memoryview(self.outbox).cast("B"),
-            memoryview(rows).cast("B"))
+        self._hot = self._hot_constants(fast_planar=self._planar is not None)
         self._rate = 1.0
         self._prev_tick = -1.0
         self._start = 0.0
+
+    def _hot_constants(self, *, fast_planar: bool) -> tuple:
+        """Everything step() reads but never changes, unpacked from one tuple per tick (one
+        attribute load instead of ~30). ``fast_planar`` selects the parallel-hinge kinematics
+        (needs ``_planar``); otherwise the general Pinocchio frame calls. tau (a contiguous view
+        of MjData.ctrl), outbox and the trace rows are never rebound and their memory never
+        moves, so the byte views for _PACK_* stay valid for the whole run."""
+        if fast_planar and self._planar is None:
+            raise ValueError("the parallel-hinge kinematics need two hinges about base z")
+        (s1, s2), (o1x, o1y) = self._planar or ((0.0, 0.0), (0.0, 0.0))
+        (kp0, kp1), (kd0, kd1), (kf0, kf1), (h0, h1) = self._gains
+        return (
+            self.model, self.data, self.fid, self.view.q, self.view.qd, self._tip_view,
+            self.data.oMi[2].translation if fast_planar else None, self._M, self._nle,
+            self.view.force_world, self.sigma, s1, s2, o1x, o1y,
+            kp0, kp1, kd0, kd1, kf0, kf1, h0, h1, *self.joint_damping,
+            memoryview(self.tau).cast("B"), memoryview(self.outbox).cast("B"),
+            memoryview(self._rows).cast("B"))
 
     # -- kinematics of the current state ---------------------------------------------------
     def _tip(self) -> tuple[np.ndarray, np.ndarray]:
@@ -354,8 +360,8 @@ class _FR4CSide(SiteController):
             # Pinocchio's joint-2 origin o2 and tip p by rigid-body kinematics, ω_i = s_i q̇_i:
             #   J e_i = s_i ẑ × (p − o_i),   J̇ q̇ = Σ_i ω_i ẑ × (ż − v_oi),
             #   v_o1 = 0,   v_o2 = ω_1 ẑ × (o2 − o1),   ẑ × (x, y) = (−y, x)
-            # Equal to the general branch's frame calls to ~1e-16 (tested) at a quarter of
-            # their cost.
+            # Equal to the general branch's frame calls (tested: bit-identical at 50 random
+            # states) at a quarter of their cost.
             o2x, o2y, _ = o2.tolist()
             j00, j10 = s1 * (o1y - zy), s1 * (zx - o1x)
             j01, j11 = s2 * (o2y - zy), s2 * (zx - o2x)
