@@ -256,7 +256,7 @@ class Simulation:
                     else:
                         perception.slave_x[:] = sv.q
                 if map_felt_force:
-                    perception.update_force(mv, joint_space)
+                    perception.update_joint_force(mv)
                 if joint_space:
                     hand_force[:] = push(op_force(k, perception))
                     rec_hand[k] = hand_force
@@ -440,12 +440,12 @@ class LoopPerception(Perception):
         if self.slave_x is not None:
             np.subtract(self._slave_tip, self._slave_base, out=self.slave_x)
 
-    def update_force(self, mv, joint_space: bool) -> None:
+    def update_joint_force(self, mv) -> None:
+        """Joint-space operator: the felt force mapped to the joints, Jᵀ f (in task space
+        ``master_f`` is a view of the world force itself and needs no update)."""
         # what the operator feels: the force the master exerts on the hand (Perception's
         # convention); Imaida's f_m is its negative
-        # (in task space master_f is already a view of it: nothing to do)
-        if joint_space:
-            self.master_f[:] = mv.generalized(mv.force_world())
+        self.master_f[:] = mv.generalized(mv.force_world())
 
 
 def run(scenario: Scenario, progress: ProgressCallback | None = None) -> Result:
