@@ -265,7 +265,7 @@ class _FR4CSide(SiteController):
         self.Kp = g["Kp"]
         self.Kd = g["Kd"]
         self.Kf = g["Kf"]
-        self._gains = (self.Kp, self.Kd, self.Kf, self.H)  # one attribute load per tick
+        self._gains = (self.Kp, self.Kd, self.Kf, self.H)  # unpacked into _hot_constants()
         self.sigma = 1.0 if master else -1.0
         self.is_master = master
         damping = params.damping
