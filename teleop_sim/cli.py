@@ -47,6 +47,11 @@ def _add_run(sub: Any) -> None:
     p.add_argument("--rerun-url", default=None, help="viewer URL for --rerun connect")
     p.add_argument("--quiet", action="store_true", help="no progress bar or table")
     p.add_argument("--json", action="store_true", help="print the run summaries as JSON")
+    # split runs (teleop_sim.session_client): the slave site in a `teleop-sim serve` process
+    p.add_argument("--remote", default=None, metavar="udp://HOST:PORT|local",
+                   help="run the master site here and the slave site in a server")
+    p.add_argument("--timeout", type=float, default=None, metavar="S",
+                   help="--remote: watchdog, seconds of silence from the peer (default 2)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -79,6 +84,10 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     names = args.scenarios or [DEFAULT_SCENARIO]
     scenarios = [load_scenario(n, args.overrides) for n in names]  # validate all first
+    if args.remote is not None:  # split runs: teleop_sim.session_client
+        from .session_client import run_command
+
+        return run_command(args, scenarios)
     rerun_mode = args.rerun or ("save" if not args.scenarios else "off")
     out_root = Path(args.out)
     summaries = []
