@@ -19,42 +19,43 @@ from typing import TYPE_CHECKING, Any
 __version__ = "0.1.0"
 
 if TYPE_CHECKING:
-    from .result import Result
-    from .scenario import Scenario
-    from .system import System
+    from teleop_sim.core.scenario import Scenario
+    from teleop_sim.engine.result import Result
+    from teleop_sim.engine.system import System
 
 
 def load_scenario(path: Any, overrides: Any = ()) -> Scenario:
     """Load and validate a scenario file (or a shipped scenario's bare name)."""
-    from .scenario import load_scenario as _load
+    from teleop_sim.core.scenario import load_scenario as _load
 
     return _load(path, overrides)
 
 
 def run(scenario: Scenario, progress: Any = None, stop: Any = None) -> Result:
-    """Run a loaded scenario once and return its evaluated :class:`~teleop_sim.result.Result`."""
-    from .loop import run as _run
+    """Run a loaded scenario once and return its evaluated
+    :class:`~teleop_sim.engine.result.Result`."""
+    from teleop_sim.engine.system import run as _run
 
     return _run(scenario, progress=progress, stop=stop)
 
 
 def load_run(directory: Any) -> Result:
     """A run folder written by ``teleop-sim run`` / ``Result.save``, signals read lazily."""
-    from .result import load_run as _load
+    from teleop_sim.engine.result import load_run as _load
 
     return _load(directory)
 
 
 def evaluate(result: Result) -> Any:
-    """Metrics and ``[expect]`` of a Result (:class:`teleop_sim.evaluate.Evaluation`)."""
-    from .evaluate import evaluate as _evaluate
+    """Metrics and ``[expect]`` of a Result (:class:`teleop_sim.engine.evaluate.Evaluation`)."""
+    from teleop_sim.engine.evaluate import evaluate as _evaluate
 
     return _evaluate(result)
 
 
 def __getattr__(name: str) -> Any:
     if name == "System":  # imported on first use: `import teleop_sim` stays light
-        from .system import System
+        from teleop_sim.engine.system import System
 
         return System
     raise AttributeError(f"module 'teleop_sim' has no attribute {name!r}")

@@ -22,10 +22,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-from teleop_sim.analysis import analyze_scenario
-from teleop_sim.loop import run
-from teleop_sim.result import Result
-from teleop_sim.scenario import Scenario, load_scenario
+from teleop_sim.core.scenario import Scenario, load_scenario
+from teleop_sim.engine.linear_model import analyze_scenario
+from teleop_sim.engine.result import Result
+from teleop_sim.engine.system import run
 
 from .conftest import REPO
 

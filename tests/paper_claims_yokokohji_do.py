@@ -26,10 +26,10 @@ from functools import cache
 import numpy as np
 import pytest
 
-from teleop_sim.analysis import analyze_scenario
-from teleop_sim.loop import run
-from teleop_sim.result import Result
-from teleop_sim.scenario import load_scenario
+from teleop_sim.core.scenario import load_scenario
+from teleop_sim.engine.linear_model import analyze_scenario
+from teleop_sim.engine.result import Result
+from teleop_sim.engine.system import run
 
 from .conftest import REPO
 

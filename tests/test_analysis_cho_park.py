@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from teleop_sim.analysis import (
+from teleop_sim.core.analysis import (
     TABLE2_COMMON,
     TABLE2_RTT,
     TABLE2_STABLE,
@@ -20,7 +20,7 @@ from teleop_sim.analysis import (
     fstar,
     llewellyn_model,
 )
-from teleop_sim.errors import ConfigError
+from teleop_sim.core.errors import ConfigError
 
 ZH_MAX = Impedance(0.0, 6.75, 22.5)  # Sec. 5: Z_h,max = 6.75 + 22.5/s (Adams & Hannaford)
 ZH_MIN = ZH_MAX.scaled(0.1)  # "the operator maintains over 10 % of Z_h,max"

@@ -9,7 +9,7 @@ import re
 import numpy as np
 import pytest
 
-from teleop_sim.analysis import (
+from teleop_sim.core.analysis import (
     closed_loop_spectral_radius,
     delgado_4c,
     delgado_characteristic_polynomial,
@@ -21,7 +21,7 @@ from teleop_sim.analysis import (
     delgado_scheme,
     kao_rantzer_phi,
 )
-from teleop_sim.errors import ConfigError
+from teleop_sim.core.errors import ConfigError
 
 # Table 1: P_m = P_s = P = 0.001 s² + 0.02 s, C_m = C_s = K = 0.1, K' = 0
 PLANT = dict(M_m=0.001, B_m=0.02)

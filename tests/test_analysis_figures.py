@@ -7,7 +7,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from teleop_sim.analysis import (
+from teleop_sim.apps.figures import (
+    figure_bode_hg,
+    figure_cho_fstar,
+    figure_delgado_gamma_map,
+    figure_delgado_mu,
+    figure_imaida_condition,
+    figure_maneuverability,
+    plot_bode_hg,
+    write_figures,
+)
+from teleop_sim.core.analysis import (
     TABLE2_COMMON,
     TABLE2_STABLE,
     TABLE2_UNSTABLE,
@@ -15,19 +25,9 @@ from teleop_sim.analysis import (
     cho_park,
     delgado_scheme,
     imaida_pd,
-    plot_bode_hg,
-    write_figures,
     yokokohji_scheme,
 )
-from teleop_sim.analysis.figures import (
-    figure_bode_hg,
-    figure_cho_fstar,
-    figure_delgado_gamma_map,
-    figure_delgado_mu,
-    figure_imaida_condition,
-    figure_maneuverability,
-)
-from teleop_sim.errors import ConfigError
+from teleop_sim.core.errors import ConfigError
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 W = np.geomspace(1e-2, 1e2, 120)  # small grids keep these tests fast; content is not checked

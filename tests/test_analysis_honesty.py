@@ -7,14 +7,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from teleop_sim.analysis import analyze_scenario, format_report, imaida_min_D1, imaida_pd
-from teleop_sim.analysis.imaida import imaida_min_D1_model
-from teleop_sim.analysis.scenario_map import analysis_delay, model_from_scenario
-from teleop_sim.analysis.stability import is_passive, llewellyn_model
-from teleop_sim.analysis.wave import wave_teleoperator
-from teleop_sim.cli import main
-from teleop_sim.errors import ConfigError
-from teleop_sim.scenario import dump_toml, load_scenario, scenario_from_dict
+from teleop_sim.apps.cli import main
+from teleop_sim.core.analysis import format_report, imaida_min_D1, imaida_pd
+from teleop_sim.core.analysis.imaida import imaida_min_D1_model
+from teleop_sim.core.analysis.stability import is_passive, llewellyn_model
+from teleop_sim.core.analysis.wave import wave_teleoperator
+from teleop_sim.core.errors import ConfigError
+from teleop_sim.core.scenario import dump_toml, load_scenario, scenario_from_dict
+from teleop_sim.engine.linear_model import analysis_delay, analyze_scenario, model_from_scenario
 
 from .conftest import scenario_dict
 
@@ -91,7 +91,7 @@ def test_wave_two_port_closed_form_and_verdicts() -> None:
     force and velocity exactly (h12(0) = 1: f_h = f_env; h21(0) = −1: ẋ_s = ẋ_m); it is
     passive and absolutely stable for any constant delays, where a Type A PD with D1 < K T is
     not."""
-    from teleop_sim.controllers.wave import Plant, WaveParams, two_port
+    from teleop_sim.core.controllers.wave import Plant, WaveParams, two_port
 
     w = np.geomspace(1e-3, 1e3, 400)
     for T1, T2 in ((0.0, 0.0), (0.05, 0.05), (0.1, 0.5)):

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from teleop_sim.analysis import (
+from teleop_sim.core.analysis import (
     frequency_grid,
     imaida_condition_15,
     imaida_condition_16,
@@ -25,7 +25,7 @@ from teleop_sim.analysis import (
     llewellyn_model,
     transparency_deviation,
 )
-from teleop_sim.errors import ConfigError
+from teleop_sim.core.errors import ConfigError
 
 K, T = 10.0, 0.05
 TYPE_A = dict(m_m=1.0, m_s=1.0, K=K, D1=0.5, D2=0.0, T=T)  # Table 3, type A

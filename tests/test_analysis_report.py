@@ -10,12 +10,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-from teleop_sim.analysis import (
+from teleop_sim.core.analysis import (
     TABLE2_COMMON,
     TABLE2_STABLE,
     Impedance,
     analyze_linear,
-    analyze_scenario,
     cho_park,
     delgado_mu_test,
     delgado_scheme,
@@ -23,9 +22,9 @@ from teleop_sim.analysis import (
     imaida_pd,
     yokokohji_scheme,
 )
-from teleop_sim.analysis.scenario_map import model_from_scenario
-from teleop_sim.errors import ConfigError
-from teleop_sim.scenario import load_scenario, scenario_from_dict
+from teleop_sim.core.errors import ConfigError
+from teleop_sim.core.scenario import load_scenario, scenario_from_dict
+from teleop_sim.engine.linear_model import analyze_scenario, model_from_scenario
 
 BASE: dict[str, Any] = {
     "scenario": {"name": "analysis_test", "duration": 1.0},
@@ -121,7 +120,7 @@ def test_cho_park_controller_two_port_equals_the_analysis_builder():
                     b_s_model=0.2)
     w = np.geomspace(1e-2, 1e2, 200)
     np.testing.assert_allclose(model.hybrid(w), ours.hybrid(w), rtol=1e-10, atol=1e-14)
-    from teleop_sim.controllers.cho_park import Plant1DOF, two_port
+    from teleop_sim.core.controllers.cho_park import Plant1DOF, two_port
 
     theirs = two_port(sc.controller_params(), Plant1DOF(1.0, 0.0, 1.0, 0.0), T1=0.3, T2=0.5,
                       use_analysis=False)

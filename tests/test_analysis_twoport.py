@@ -1,4 +1,5 @@
-"""Two-port matrices and conversions (teleop_sim.analysis.twoport), checked against the textbook
+"""Two-port matrices and conversions (teleop_sim.core.analysis.twoport), checked against the
+textbook
 closed forms the papers quote (Imaida eqs. 27-30, 33, 35; Yokokohji eq. 36, 49-52)."""
 
 from __future__ import annotations
@@ -6,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from teleop_sim.analysis import (
+from teleop_sim.core.analysis import (
     Impedance,
     TwoPort,
     convert,
@@ -14,7 +15,7 @@ from teleop_sim.analysis import (
     imaida_pd,
     yokokohji_scheme,
 )
-from teleop_sim.errors import ConfigError
+from teleop_sim.core.errors import ConfigError
 
 # Relative tolerance for algebra that is exact up to round-off: the 2×2 solves here lose at most
 # a few digits to cancellation (|z11| ~ K/ω = 1e4 against O(1) results at ω = 1e-3).

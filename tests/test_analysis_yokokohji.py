@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from teleop_sim.analysis import (
+from teleop_sim.core.analysis import (
     YOKOKOHJI_GAIN_NAMES,
     Impedance,
     intervening_singular_values,
@@ -21,7 +21,7 @@ from teleop_sim.analysis import (
     yokokohji_scattering,
     yokokohji_scheme,
 )
-from teleop_sim.errors import ConfigError
+from teleop_sim.core.errors import ConfigError
 
 PLANT = dict(m_m=6.0, b_m=0.1, m_s=6.0, b_s=0.1)  # Sec. IV-B
 Z_G = Impedance(2.0, 2.0, 10.0)  # operator m_op, b_op, c_op (Sec. IV-B)

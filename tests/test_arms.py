@@ -1,4 +1,5 @@
-"""The arm model library (models/arms, teleop_sim.arms): conventions, papers' numbers, friction.
+"""The arm model library (models/arms, teleop_sim.core.arms): conventions, papers' numbers,
+friction.
 
 MuJoCo side only; the Pinocchio side is in test_dynamics.py.
 """
@@ -11,15 +12,15 @@ import mujoco
 import numpy as np
 import pytest
 
-from teleop_sim import paths
-from teleop_sim.arms import (
+from teleop_sim.core import paths
+from teleop_sim.core.arms import (
     TOOL_PREFIX,
     arm_aliases,
     list_arms,
     list_tools,
     load_arm_spec,
 )
-from teleop_sim.errors import ModelError, TeleopSimError
+from teleop_sim.core.errors import ModelError, TeleopSimError
 
 ARMS = ["linear_1dof", "omni", "planar_2dof", "planar_kyoto", "scara"]
 PLANAR_ARMS = ["planar_2dof", "planar_kyoto", "scara"]

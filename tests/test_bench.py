@@ -11,8 +11,8 @@ import math
 
 import pytest
 
-from teleop_sim import bench
-from teleop_sim.cli import main
+from teleop_sim.apps import bench
+from teleop_sim.apps.cli import main
 
 TOP_KEYS = {"schema", "quick", "repeat", "duration_s", "versions", "platform", "cpus", "cases",
             "budgets", "all_pass"}
@@ -103,6 +103,6 @@ def test_bench_rejects_bad_options() -> None:
 
 
 def _shipped(name: str) -> str:
-    from teleop_sim.paths import scenarios_dir
+    from teleop_sim.core.paths import scenarios_dir
 
     return (scenarios_dir() / f"{name}.toml").read_text()

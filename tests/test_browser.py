@@ -73,7 +73,7 @@ def _loaded(img: np.ndarray) -> bool:
 
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory) -> Path:
-    from teleop_sim.cli import main
+    from teleop_sim.apps.cli import main
 
     out = tmp_path_factory.mktemp("browser")
     assert main(["run", "--out", str(out), "--quiet"]) == 0  # the default demo, saved
@@ -85,7 +85,7 @@ def recording(tmp_path_factory) -> Path:
 def test_default_recording_renders_in_chromium(recording, tmp_path) -> None:
     from PIL import Image
 
-    from teleop_sim.recording import rerun_cli_binary
+    from teleop_sim.apps.recording import rerun_cli_binary
 
     web, grpc = _free_port(), _free_port()
     viewer = subprocess.Popen(

@@ -1,4 +1,4 @@
-"""Tests of teleop_sim.channel: the links' schedules, timelines, loss, bounded storage, errors.
+"""Tests of teleop_sim.core.channel: the links' schedules, timelines, loss, bounded storage, errors.
 
 The incremental links are checked against :func:`full_run_schedule`, a compact copy of the
 former implementation, which drew every delay and loss of a run of known length at once with
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from pydantic import TypeAdapter, ValidationError
 
-from teleop_sim.channel import (
+from teleop_sim.core.channel import (
     Channel,
     ChannelConfig,
     ChannelLog,
@@ -25,9 +25,9 @@ from teleop_sim.channel import (
     build_channel,
     draw_losses,
 )
-from teleop_sim.channel.loss import make_loss_stream
-from teleop_sim.channel.schedule import BLOCK
-from teleop_sim.errors import ConfigError
+from teleop_sim.core.channel.loss import make_loss_stream
+from teleop_sim.core.channel.schedule import BLOCK
+from teleop_sim.core.errors import ConfigError
 
 from .conftest import REPO, indented_block_after
 
@@ -245,7 +245,7 @@ def storage(obj, seen: set[int] | None = None) -> int:
         return len(obj) + sum(storage(x, seen) for x in obj)
     if isinstance(obj, dict):
         return len(obj) + sum(storage(x, seen) for x in obj.values())
-    if type(obj).__module__.startswith("teleop_sim.channel") and hasattr(obj, "__dict__"):
+    if type(obj).__module__.startswith("teleop_sim.core.channel") and hasattr(obj, "__dict__"):
         return sum(storage(v, seen) for v in vars(obj).values())
     return 0
 
@@ -664,7 +664,7 @@ def test_the_link_interface_is_a_small_documented_protocol() -> None:
     section = readme[readme.index("### Channel"):]
     section = section[:section.index("\n### ", 5)]
     for phrase in ("send(k, payload)", "receive(k)", "stats(k)", "reset()",
-                   "teleop_sim.channel.Link"):
+                   "teleop_sim.core.channel.Link"):
         assert phrase in section, phrase
 
 
@@ -818,7 +818,7 @@ def test_missing_trace_is_rejected(tmp_path: Path) -> None:
 def test_module_docstring_example_is_a_valid_channel_table() -> None:
     import tomllib
 
-    import teleop_sim.channel as channel
+    import teleop_sim.core.channel as channel
 
     data = tomllib.loads(indented_block_after(channel.__doc__, "Example (TOML 1.0"))
     cfg = ChannelConfig.model_validate(data["channel"])
@@ -842,7 +842,7 @@ def test_module_docstring_example_is_a_valid_channel_table() -> None:
     ],
 )
 def test_nominal_delay(spec: dict, expected: float) -> None:
-    from teleop_sim.channel import nominal_delay
+    from teleop_sim.core.channel import nominal_delay
 
     # Sums of a few decimal fractions: equal to rounding (1e-15 s).
     assert nominal_delay(LINE.validate_python(spec), DT, DATA) == pytest.approx(expected, abs=1e-15)

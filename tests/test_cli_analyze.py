@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import json
 
-from teleop_sim.cli import main
-from teleop_sim.scenario import dump_toml
+from teleop_sim.apps.cli import main
+from teleop_sim.core.scenario import dump_toml
 
 from .conftest import scenario_dict
 
@@ -46,9 +46,9 @@ def test_pd_two_port_matches_the_simulated_static_coupling() -> None:
     simulated static push gives x_m − x_s = F/K (Imaida: the coupling is a spring K)."""
     import numpy as np
 
-    from teleop_sim.controllers.pd import PDParams, two_port
-    from teleop_sim.loop import run
-    from teleop_sim.scenario import scenario_from_dict
+    from teleop_sim.core.controllers.pd import PDParams, two_port
+    from teleop_sim.core.scenario import scenario_from_dict
+    from teleop_sim.engine.system import run
 
     params = PDParams(K=10.0, D1=0.5, D2=0.0)
     model = two_port(params, m_m=1.0, m_s=1.0, T1=0.05, T2=0.05)

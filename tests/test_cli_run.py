@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from teleop_sim import load_run
-from teleop_sim.cli import main
-from teleop_sim.scenario import dump_toml
+from teleop_sim.apps.cli import main
+from teleop_sim.core.scenario import dump_toml
 
 from .conftest import scenario_dict
 

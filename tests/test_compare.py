@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 
 import teleop_sim
-from teleop_sim.cli import main
-from teleop_sim.compare import SIZES, compare_runs, make_figures, read_runs
-from teleop_sim.plotting import DPI
-from teleop_sim.scenario import dump_toml
-from teleop_sim.store import H5Sink
+from teleop_sim.apps.cli import main
+from teleop_sim.apps.compare import SIZES, compare_runs, make_figures, read_runs
+from teleop_sim.apps.plotting import DPI
+from teleop_sim.core.scenario import dump_toml
+from teleop_sim.engine.store import H5Sink
 
 from .conftest import scenario_dict
 

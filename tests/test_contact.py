@@ -22,11 +22,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from teleop_sim import environments as env
-from teleop_sim.loop import run
-from teleop_sim.result import Result
-from teleop_sim.scenario import load_scenario
-from teleop_sim.sites import TOOL_RADIUS, SiteBuild, build_world
+from teleop_sim.core import environments as env
+from teleop_sim.core.scenario import load_scenario
+from teleop_sim.core.world import TOOL_RADIUS, SiteBuild, build_world
+from teleop_sim.engine.result import Result
+from teleop_sim.engine.system import run
 
 from .conftest import REPO
 from .test_papers import PEG_RADIUS, shipped
@@ -37,7 +37,7 @@ TOUCH = 1e-5  # m: touching (the contacts penetrate micrometres); impacts are it
 
 def peg_gaps(result: Result) -> np.ndarray:
     """(N, 3) distances (m) from the peg's circle (centre slave.x, radius 37 mm) to each wall box
-    (left wall, right wall, hole bottom: :func:`teleop_sim.environments.peg_in_hole_boxes`)."""
+    (left wall, right wall, hole bottom: :func:`teleop_sim.core.environments.peg_in_hole_boxes`)."""
     x = result.arrays["slave.x"][:, :2]
     gaps = []
     for half, centre in env.peg_in_hole_boxes(result.scenario.slave.environment).values():

@@ -14,11 +14,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from teleop_sim.analysis import TABLE2_COMMON, TABLE2_STABLE, TABLE2_UNSTABLE, cho_park_hybrid
-from teleop_sim.controllers.cho_park import TABLE2, ChoParkParams, Plant1DOF, two_port
-from teleop_sim.errors import ScenarioError
-from teleop_sim.loop import run
-from teleop_sim.scenario import scenario_from_dict
+from teleop_sim.core.analysis import TABLE2_COMMON, TABLE2_STABLE, TABLE2_UNSTABLE, cho_park_hybrid
+from teleop_sim.core.controllers.cho_park import TABLE2, ChoParkParams, Plant1DOF, two_port
+from teleop_sim.core.errors import ScenarioError
+from teleop_sim.core.scenario import scenario_from_dict
+from teleop_sim.engine.system import run
 
 from .conftest import scenario_dict
 

@@ -12,11 +12,11 @@ import math
 import numpy as np
 import pytest
 
-from teleop_sim.controllers.do_namerikawa import cubic_coefficients, variable_damping
-from teleop_sim.errors import TeleopSimError
-from teleop_sim.loop import run
-from teleop_sim.result import Result
-from teleop_sim.scenario import scenario_from_dict
+from teleop_sim.core.controllers.do_namerikawa import cubic_coefficients, variable_damping
+from teleop_sim.core.errors import TeleopSimError
+from teleop_sim.core.scenario import scenario_from_dict
+from teleop_sim.engine.result import Result
+from teleop_sim.engine.system import run
 
 from .conftest import scenario_dict
 
@@ -248,9 +248,9 @@ def test_parallel_hinge_kinematics_equal_pinocchio_frame_calls(side: str, monkey
 
     monkeypatch.setattr(pinocchio, "getFrameJacobian", counted)
 
-    from teleop_sim.loop import Simulation
+    from teleop_sim.engine.system import System
 
-    sim = Simulation.build(scenario_from_dict(planar_scenario(duration=0.1)))
+    sim = System.build(scenario_from_dict(planar_scenario(duration=0.1)))
     ctl = getattr(sim.controllers, side)
     assert ctl._planar is not None and ctl.fast_planar  # the paper's arm: fast branch
     d, m, view = sim.world.data, sim.world.model, ctl.view
@@ -281,8 +281,8 @@ def test_general_branch_for_arms_without_parallel_z_axes() -> None:
     recorded q, q̇, q̈ (residual measured ~6e-15 N; tolerance 1e-6 N as above). Friction is
     set to 0 (the law does not cancel Coulomb friction); the shoulder starts at 0.5 rad, away
     from the pose where x does not depend on the shoulder."""
-    from teleop_sim.dynamics import ArmDynamics
-    from teleop_sim.loop import Simulation
+    from teleop_sim.core.dynamics import ArmDynamics
+    from teleop_sim.engine.system import System
 
     data = planar_scenario(duration=0.5, timing="theory",
                            controller={"damping": {"kind": "constant", "value": 5.0}})
@@ -290,7 +290,7 @@ def test_general_branch_for_arms_without_parallel_z_axes() -> None:
         data[side] = {"arm": "omni", "lock": ["elbow"], "params": {"deadzone": 0.0},
                       "q0": [0.0, 0.5]}
     data["slave"]["qd0"] = [0.4, -0.6]
-    sim = Simulation.build(scenario_from_dict(data))
+    sim = System.build(scenario_from_dict(data))
     assert sim.controllers.master._planar is None and sim.controllers.slave._planar is None
     r = sim.run()
     assert r.completed

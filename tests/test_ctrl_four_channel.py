@@ -15,16 +15,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from teleop_sim.analysis import delgado_4c, delgado_scheme_gains
-from teleop_sim.controllers.four_channel import (
+from teleop_sim.core.analysis import delgado_4c, delgado_scheme_gains
+from teleop_sim.core.controllers.four_channel import (
     FourChannelParams,
     Plant,
     characteristic_polynomial,
     two_port,
 )
-from teleop_sim.errors import ScenarioError
-from teleop_sim.loop import run
-from teleop_sim.scenario import scenario_from_dict
+from teleop_sim.core.errors import ScenarioError
+from teleop_sim.core.scenario import scenario_from_dict
+from teleop_sim.engine.system import run
 
 from .conftest import scenario_dict
 

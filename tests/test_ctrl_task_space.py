@@ -27,10 +27,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from teleop_sim.dynamics import ArmDynamics
-from teleop_sim.errors import ScenarioError
-from teleop_sim.loop import run
-from teleop_sim.scenario import scenario_from_dict
+from teleop_sim.core.dynamics import ArmDynamics
+from teleop_sim.core.errors import ScenarioError
+from teleop_sim.core.scenario import scenario_from_dict
+from teleop_sim.engine.system import run
 
 Q0 = [0.7853981633974483, -1.5707963267948966]
 F_OP = np.array([0.0, -3.0])
@@ -209,7 +209,7 @@ def test_task_pd_matches_a_linearised_reference_integrator(compensation: str) ->
     0.39 % of the 2.5 mm peak at s = 1 and half of it at s = 0.5 (bound 1 % at s = 1; the
     error ratio between the amplitudes 2 ± 0.2, which a modelling error — a wrong mass, delay
     tick or sign — would not give)."""
-    from teleop_sim.controllers.task_space import task_inertia
+    from teleop_sim.core.controllers.task_space import task_inertia
 
     K, D1, D2, d = 100.0, 5.0, 5.0, 20
     lam, _, _ = task_inertia(ArmDynamics.from_arm("planar_2dof"), np.array(Q0))
@@ -234,12 +234,12 @@ def test_task_pd_matches_a_linearised_reference_integrator(compensation: str) ->
 def test_task_pd_free_motion_speed_is_the_two_ports_h11() -> None:
     """A constant push F in free motion: both tips settle at ẋ = F / h11(0), with h11(0) =
     2 D1 + K (T1 + T2) the 1-DOF two-port's free-motion impedance (Imaida Table 2, from
-    :func:`teleop_sim.controllers.pd.two_port`). With ``"bias"`` the tip obeys Λ(q) z̈ = F +
+    :func:`teleop_sim.core.controllers.pd.two_port`). With ``"bias"`` the tip obeys Λ(q) z̈ = F +
     f_env, so at a constant tip velocity Λ drops out and this holds in any direction and
     configuration, not only near q_0 (the tips travel 3 cm here). Measured 0.06 % off at
     3 s (the relative mode still settling; 0.24 % without the compensation, its Coriolis
     terms); bound 0.3 % of |ẋ|."""
-    from teleop_sim.controllers.pd import PDParams, two_port
+    from teleop_sim.core.controllers.pd import PDParams, two_port
 
     K, D1, D2, T = 100.0, 20.0, 20.0, 0.02
     f = np.array([0.3, -0.4])

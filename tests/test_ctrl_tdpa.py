@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from teleop_sim.errors import ScenarioError
-from teleop_sim.loop import Simulation, run
-from teleop_sim.scenario import scenario_from_dict
+from teleop_sim.core.errors import ScenarioError
+from teleop_sim.core.scenario import scenario_from_dict
+from teleop_sim.engine.system import System, run
 
 from .conftest import scenario_dict
 
@@ -78,7 +78,7 @@ def test_energy_packets_and_inner_traces_pass_through() -> None:
     data = _scenario({"kind": "tdpa", "inner": inner}, duration=2.0, T=0.05)
     data["slave"]["environment"] = {"kind": "grasped_object", "mass": 0.0, "damping": 0.0,
                                     "stiffness": 100.0}
-    sim = Simulation.build(scenario_from_dict(data))
+    sim = System.build(scenario_from_dict(data))
     # scale factors of the inner pair reach the metrics (x_s vs k_p x_m, f_m vs k_f f_s)
     assert sim.controllers.position_scale == 0.5 and sim.controllers.force_scale == 2.0
     r = sim.run()

@@ -3,7 +3,7 @@
 Energy balance: the energy that has entered the channel, E(k) = Σ (F_m ẋ_m − F_s ẋ_sd) Δt
 (power in at the master minus power out at the slave), must equal the energy of the waves in
 flight, Δt/2 (Σ u_m² over the last d1 ticks + Σ v_s² over the last d2 ticks), and so be >= 0.
-The two-port (:func:`teleop_sim.controllers.wave.two_port`) gives the static force transmission
+The two-port (:func:`teleop_sim.core.controllers.wave.two_port`) gives the static force transmission
 against which the settled run is compared.
 """
 
@@ -12,10 +12,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from teleop_sim.controllers.wave import Plant, WaveParams, two_port
-from teleop_sim.errors import ScenarioError
-from teleop_sim.loop import run
-from teleop_sim.scenario import scenario_from_dict
+from teleop_sim.core.controllers.wave import Plant, WaveParams, two_port
+from teleop_sim.core.errors import ScenarioError
+from teleop_sim.core.scenario import scenario_from_dict
+from teleop_sim.engine.system import run
 
 from .conftest import scenario_dict
 

@@ -11,9 +11,10 @@ Two kinds of closed loop are used:
   step, the arm, operator and object equations and the controller law (5)-(6) are solved
   *simultaneously* for (ẍ_m, ẍ_s, f_m, f_s, τ_m, τ_s) (the controller uses the same-step
   accelerations and forces). The law comes from the family's own :class:`GainSet`.
-- the runtime (``teleop_sim.loop.run``): each side uses its acceleration and force of the
+- the runtime (``teleop_sim.engine.system.run``): each side uses its acceleration and force of the
   previous physics step, and the zero-delay channel exchanges both sides' tick-k measurements
-  before either computes (same-sample exchange, :mod:`teleop_sim.exchange`), as a sampled
+  before either computes (same-sample exchange, :mod:`teleop_sim.core.channel.exchange`), as a
+  sampled
   implementation must.
 """
 
@@ -26,9 +27,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from teleop_sim.analysis.stability import is_passive
-from teleop_sim.controllers.base import Layout, SiteContext
-from teleop_sim.controllers.yokokohji import (
+from teleop_sim.core.analysis.stability import is_passive
+from teleop_sim.core.controllers.base import Layout, SiteContext
+from teleop_sim.core.controllers.yokokohji import (
     SIGNALS,
     ArmModel,
     ExperimentScheme,
@@ -43,10 +44,10 @@ from teleop_sim.controllers.yokokohji import (
     intervening_gains,
     two_port,
 )
-from teleop_sim.errors import TeleopSimError
-from teleop_sim.loop import run
-from teleop_sim.scenario import scenario_from_dict
-from teleop_sim.sites import SiteBuild, build_world
+from teleop_sim.core.errors import TeleopSimError
+from teleop_sim.core.scenario import scenario_from_dict
+from teleop_sim.core.world import SiteBuild, build_world
+from teleop_sim.engine.system import run
 
 from .conftest import scenario_dict
 
@@ -396,7 +397,7 @@ def test_two_port_dc_admittance_matches_simulation() -> None:
 def test_own_kernel_equals_the_analysis_builder() -> None:
     """The filter-capable kernel of this module, with no filter, is the analysis package's (14)
     for an arbitrary gain set with T1 ≠ T2 (1e-12: the same algebra, rounding only)."""
-    from teleop_sim.controllers.yokokohji import kernel
+    from teleop_sim.core.controllers.yokokohji import kernel
 
     rng = np.random.default_rng(7)
     gains = GainSet(*rng.normal(size=16))
@@ -435,9 +436,9 @@ def test_filtered_accelerations_make_the_kappa_scheme_active() -> None:
 
 def test_pair_two_port_uses_the_runs_plant() -> None:
     """The controller object's two_port() is the plant-parameter two-port of the same gains."""
-    from teleop_sim.loop import Simulation
+    from teleop_sim.engine.system import System
 
-    sim = Simulation.build(scenario_from_dict(runtime_scenario({"kind": "ideal_coupling"},
+    sim = System.build(scenario_from_dict(runtime_scenario({"kind": "ideal_coupling"},
                                                                duration=0.01)))
     pair = sim.controllers
     assert pair.plant == pytest.approx(PLANT)
@@ -481,9 +482,9 @@ def test_rotary_elbow_with_lever() -> None:
     )
     data["controller"] = {"kind": "yokokohji", "lever": lever,
                           "scheme": {"kind": "experiment", "kappa": 0.8}}
-    from teleop_sim.loop import Simulation
+    from teleop_sim.engine.system import System
 
-    sim = Simulation.build(scenario_from_dict(data))
+    sim = System.build(scenario_from_dict(data))
     assert sim.controllers.plant.m_m == pytest.approx(6.04, rel=1e-12)
     r = sim.run()
     assert r.completed and np.max(np.abs(r["master.q"])) > 1e-3

@@ -16,11 +16,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from teleop_sim.cli import main
-from teleop_sim.divergence import resolve_limits
-from teleop_sim.loop import Simulation
-from teleop_sim.run_dir import read_run_dir
-from teleop_sim.scenario import dump_toml, scenario_from_dict
+from teleop_sim.apps.cli import main
+from teleop_sim.core.scenario import dump_toml, scenario_from_dict
+from teleop_sim.engine.divergence import resolve_limits
+from teleop_sim.engine.run_dir import read_run_dir
+from teleop_sim.engine.system import System
 
 from .conftest import scenario_dict
 
@@ -91,17 +91,17 @@ def test_tool_through_an_object(tmp_path) -> None:
 
 def test_bounds_default_per_arm_and_scenario_wins() -> None:
     sc = scenario_from_dict(PD_WALL)
-    lim = resolve_limits(sc, Simulation.build(sc).world)
+    lim = resolve_limits(sc, System.build(sc).world)
     # planar_2dof's params.toml [limits]
     assert (lim.slave.max_abs_q, lim.slave.max_abs_qd, lim.max_contact_force) == (
         100.0, 100.0, 1e4)
     assert lim.max_penetration == 0.005
     one = scenario_from_dict(scenario_dict())  # linear_1dof: slide defaults
-    lim1 = resolve_limits(one, Simulation.build(one).world)
+    lim1 = resolve_limits(one, System.build(one).world)
     assert (lim1.master.max_abs_q, lim1.master.max_abs_qd, lim1.max_contact_force) == (
         1e3, 1e4, 1e5)
     given = scenario_from_dict({**PD_WALL, "limits": {"max_abs_qd": 7.0}})
-    lim2 = resolve_limits(given, Simulation.build(given).world)
+    lim2 = resolve_limits(given, System.build(given).world)
     assert lim2.master.max_abs_qd == lim2.slave.max_abs_qd == 7.0
     assert lim2.slave.max_abs_q == 100.0
 

@@ -6,8 +6,8 @@ from __future__ import annotations
 import re
 import typing
 
-from teleop_sim.channel.loss import LossConfig
-from teleop_sim.channel.profiles import LineConfig
+from teleop_sim.core.channel.loss import LossConfig
+from teleop_sim.core.channel.profiles import LineConfig
 
 from .conftest import REPO
 

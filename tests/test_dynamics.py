@@ -1,4 +1,4 @@
-"""Pinocchio dynamics of the arms (teleop_sim.dynamics) against MuJoCo and the papers.
+"""Pinocchio dynamics of the arms (teleop_sim.core.dynamics) against MuJoCo and the papers.
 
 Tolerance 1e-9 throughout (the issue's): both engines evaluate the same compiled numbers with
 exact recursive algorithms, so the measured agreement is ~1e-15; 1e-9 leaves room for rounding
@@ -17,9 +17,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from teleop_sim.arms import list_arms, load_arm_spec
-from teleop_sim.dynamics import ArmDynamics, build_pinocchio_model
-from teleop_sim.errors import ModelError
+from teleop_sim.core.arms import list_arms, load_arm_spec
+from teleop_sim.core.dynamics import ArmDynamics, build_pinocchio_model
+from teleop_sim.core.errors import ModelError
 
 TOL = 1e-9
 N_STATES = 20

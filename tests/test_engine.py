@@ -9,9 +9,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from teleop_sim.evaluate import evaluate
-from teleop_sim.scenario import load_scenario, scenario_from_dict
-from teleop_sim.system import System
+from teleop_sim.core.scenario import load_scenario, scenario_from_dict
+from teleop_sim.engine.evaluate import evaluate
+from teleop_sim.engine.system import System
 
 from .conftest import scenario_dict
 
@@ -137,7 +137,7 @@ def test_a_streamed_run_reads_back_as_the_same_signals(tmp_path) -> None:
     in-memory run's signals, bit for bit; its metrics re-evaluate from the file to the same
     numbers (the evaluation inputs travel in the file's attributes)."""
     from teleop_sim import load_run
-    from teleop_sim.store import RECORD_FILE, H5Sink, LazySignals
+    from teleop_sim.engine.store import RECORD_FILE, H5Sink, LazySignals
 
     sc = _scenario("imaida_peg_case2", 0.3)
     memory = System.build(sc).run()

@@ -1,4 +1,5 @@
-"""Environment library (models/environments, teleop_sim.environments): felt stiffness and damping,
+"""Environment library (models/environments, teleop_sim.core.environments): felt stiffness and
+damping,
 cord, grasped object, hard contact, peg-in-hole geometry, naming and attachment.
 
 Probes are built here (a slide-joint body or linear_1dof through load_arm_spec) around a
@@ -17,10 +18,10 @@ import numpy as np
 import pytest
 from pydantic import TypeAdapter, ValidationError
 
-from teleop_sim import environments as env
-from teleop_sim.arms import list_arms, load_arm_spec
-from teleop_sim.errors import ConfigError, ModelError
-from teleop_sim.paths import environment_file
+from teleop_sim.core import environments as env
+from teleop_sim.core.arms import list_arms, load_arm_spec
+from teleop_sim.core.errors import ConfigError, ModelError
+from teleop_sim.core.paths import environment_file
 
 ADAPTER = TypeAdapter(env.EnvironmentConfig)
 KINDS = sorted(

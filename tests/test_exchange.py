@@ -1,4 +1,4 @@
-"""Same-sample exchange on zero-delay links (:mod:`teleop_sim.exchange`).
+"""Same-sample exchange on zero-delay links (:mod:`teleop_sim.core.channel.exchange`).
 
 - A constant 0 s line delivers the sender's tick-k measurements in tick k; any delay > 0 keeps
   the packet semantics (seen ceil(d/Δt) ticks later, at least the next tick).
@@ -16,10 +16,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from teleop_sim.channel import ChannelConfig, build_channel
-from teleop_sim.exchange import SameTickLine, is_zero_delay, with_same_tick_links
-from teleop_sim.loop import run
-from teleop_sim.scenario import scenario_from_dict
+from teleop_sim.core.channel import ChannelConfig, build_channel
+from teleop_sim.core.channel.exchange import SameTickLine, is_zero_delay, with_same_tick_links
+from teleop_sim.core.scenario import scenario_from_dict
+from teleop_sim.engine.system import run
 
 from .conftest import scenario_dict
 

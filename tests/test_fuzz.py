@@ -3,7 +3,8 @@
 Mutants of the shipped scenarios — wrong types, out-of-range and non-finite numbers, huge
 integers, dates, empty and nested tables, deleted required keys, unknown keys, data-file paths
 that do not exist or are not CSV, truncated files, invalid UTF-8 and random bytes, random
-``--set`` overrides — go through the real CLI entry point (``teleop_sim.cli.main``, in process).
+``--set`` overrides — go through the real CLI entry point (``teleop_sim.apps.cli.main``, in
+process).
 Properties:
 
 - ``validate`` exits 0 or 2 and never raises (a traceback); on 2 the message names the file,
@@ -35,9 +36,9 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from teleop_sim.cli import main
-from teleop_sim.paths import scenarios_dir
-from teleop_sim.scenario import dump_toml, read_toml
+from teleop_sim.apps.cli import main
+from teleop_sim.core.paths import scenarios_dir
+from teleop_sim.core.scenario import dump_toml, read_toml
 
 settings.register_profile(
     "ci", max_examples=25, deadline=None, derandomize=True, database=None,

@@ -20,8 +20,8 @@ from pathlib import Path
 import pytest
 
 from teleop_sim import load_run
-from teleop_sim.cli import main
-from teleop_sim.scenario import dump_toml
+from teleop_sim.apps.cli import main
+from teleop_sim.core.scenario import dump_toml
 
 from .conftest import scenario_dict
 
@@ -35,7 +35,7 @@ def _write(tmp_path: Path, data: dict) -> Path:
 
 
 def _cli(*args: str, **kw) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "teleop_sim.cli", *args],
+    return subprocess.Popen([sys.executable, "-m", "teleop_sim.apps.cli", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
 
 
@@ -125,7 +125,7 @@ def test_failed_write_is_exit_2_and_leaves_the_old_outputs(tmp_path) -> None:
     before = (out / "big" / "metrics.json").read_bytes()
     # 20 s with a recording: record.h5 and recording.rrd exceed 200 kB
     path = _write(tmp_path, {**short, "scenario": {**short["scenario"], "duration": 20.0}})
-    proc = subprocess.run([sys.executable, "-m", "teleop_sim.cli", "run", str(path), "--out",
+    proc = subprocess.run([sys.executable, "-m", "teleop_sim.apps.cli", "run", str(path), "--out",
                            str(out), "--quiet", "--rerun", "save"], capture_output=True,
                           text=True, preexec_fn=_limit_file_size, timeout=300,
                           env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"})
@@ -141,7 +141,7 @@ def test_closed_stdout_is_not_a_traceback() -> None:
     # `true` exits at once, so the reading end is closed before teleop-sim (a second or so to
     # start) writes: its first write meets a closed pipe, as `| head` does on long output
     proc = subprocess.run(["bash", "-o", "pipefail", "-c",
-                           f"{sys.executable} -m teleop_sim.cli list | true"],
+                           f"{sys.executable} -m teleop_sim.apps.cli list | true"],
                           capture_output=True, text=True, timeout=120)
     assert proc.stderr == ""
     assert proc.returncode == 141  # documented: 128 + SIGPIPE, as a killed process reports

@@ -17,9 +17,9 @@ import math
 import numpy as np
 import pytest
 
-from teleop_sim.metrics import compute_metrics, contact_metrics
-from teleop_sim.scenario import scenario_from_dict
-from teleop_sim.system import System
+from teleop_sim.core.scenario import scenario_from_dict
+from teleop_sim.engine.metrics import compute_metrics, contact_metrics
+from teleop_sim.engine.system import System
 
 from .conftest import scenario_dict
 

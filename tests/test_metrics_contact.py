@@ -8,14 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from teleop_sim.loop import run
-from teleop_sim.metrics import (
+from teleop_sim.core.scenario import scenario_from_dict
+from teleop_sim.engine.metrics import (
     CONTACT_FORCE_THRESHOLD,
     FORCE_PEAK_WINDOW,
     contact_metrics,
     moving_average,
 )
-from teleop_sim.scenario import scenario_from_dict
+from teleop_sim.engine.system import run
 
 from .conftest import scenario_dict
 

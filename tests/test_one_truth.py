@@ -11,9 +11,9 @@ import pyarrow as pa
 import pytest
 import rerun as rr
 
-from teleop_sim.cli import main
-from teleop_sim.recording import _event_text
-from teleop_sim.scenario import dump_toml
+from teleop_sim.apps.cli import main
+from teleop_sim.apps.recording import _event_text
+from teleop_sim.core.scenario import dump_toml
 
 from .conftest import scenario_dict
 

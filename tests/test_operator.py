@@ -1,4 +1,4 @@
-"""Tests of teleop_sim.operator: force profiles, hand impedance, task operator."""
+"""Tests of teleop_sim.core.operator: force profiles, hand impedance, task operator."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from pydantic import TypeAdapter, ValidationError
 
-from teleop_sim.errors import ConfigError
-from teleop_sim.operator import (
+from teleop_sim.core.errors import ConfigError
+from teleop_sim.core.operator import (
     ExternalForceConfig,
     ForceProfileConfig,
     Operator,
@@ -507,8 +507,8 @@ def test_led_reaching_with_vision_cycles_and_reaches_each_led() -> None:
 
 
 def test_docstring_examples_are_valid_operator_tables() -> None:
-    import teleop_sim.operator as operator
-    import teleop_sim.operator.task as task
+    import teleop_sim.core.operator as operator
+    import teleop_sim.core.operator.task as task
 
     shape = tomllib.loads(indented_block_after(operator.__doc__, "TOML shape::"))
     Operator(OperatorConfig.model_validate(shape["operator"]), dim=1, dt=DT, n_ticks=10)

@@ -13,7 +13,7 @@ import textwrap
 from pathlib import Path
 
 import teleop_sim
-from teleop_sim import paths
+from teleop_sim.core import paths
 
 from .conftest import REPO
 
@@ -49,13 +49,13 @@ def test_non_editable_install_ships_models_and_scenarios(tmp_path: Path) -> None
         sys.path = [p for p in sys.path if p not in ('', {str(REPO)!r})]
         sys.path.insert(0, {str(target)!r})
         import teleop_sim
-        from teleop_sim import paths
+        from teleop_sim.core import paths
         assert teleop_sim.__file__.startswith({str(target)!r}), teleop_sim.__file__
         m = paths.models_dir()
         assert str(m).startswith({str(target)!r}), m
         assert paths.arm_file('linear_1dof').is_file()
         assert (paths.scenarios_dir() / 'imaida_sim_case2.toml').is_file()
-        from teleop_sim.arms import load_arm_spec
+        from teleop_sim.core.arms import load_arm_spec
         spec, info = load_arm_spec('linear_1dof')
         spec.compile()
         print('ok', m)

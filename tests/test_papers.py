@@ -17,10 +17,10 @@ from functools import cache
 import numpy as np
 import pytest
 
-from teleop_sim.analysis import analyze_scenario
-from teleop_sim.loop import run
-from teleop_sim.result import Result
-from teleop_sim.scenario import load_scenario
+from teleop_sim.core.scenario import load_scenario
+from teleop_sim.engine.linear_model import analyze_scenario
+from teleop_sim.engine.result import Result
+from teleop_sim.engine.system import run
 
 from .conftest import REPO
 
@@ -71,7 +71,7 @@ def test_imaida_analysis_of_the_1dof_cases(name: str) -> None:
     # up to rounding (1e-12); the sampled |h11(j·1e-4)| differs from it by O(ω²) ~ 1e-8.
     # Sec. 3.1 designs both to be stable: Type A meets (18) with equality, Type B meets (24)
     # (D1 = 0.02 >= D1_min = 0.0141), and Llewellyn's criteria hold on the analysis grid.
-    from teleop_sim.analysis.scenario_map import model_from_scenario
+    from teleop_sim.engine.linear_model import model_from_scenario
 
     scenario = load_scenario(REPO / "scenarios" / f"{name}.toml")
     expected = 1.04 if scenario.controller["D2"] > 0 else 2.0

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import teleop_sim
-from teleop_sim.cli import main
-from teleop_sim.plotting import (
+from teleop_sim.apps.cli import main
+from teleop_sim.apps.plotting import (
     DPI,
     SIZES,
     PlotError,
@@ -22,8 +22,8 @@ from teleop_sim.plotting import (
     marker_step,
     plot_run,
 )
-from teleop_sim.scenario import dump_toml
-from teleop_sim.store import H5Sink
+from teleop_sim.core.scenario import dump_toml
+from teleop_sim.engine.store import H5Sink
 
 from .conftest import scenario_dict
 

@@ -15,10 +15,9 @@ import pytest
 import rerun as rr
 
 import teleop_sim
-from teleop_sim import recording as recmod
-from teleop_sim.cli import main
-from teleop_sim.loop import run
-from teleop_sim.recording import (
+from teleop_sim.apps import recording as recmod
+from teleop_sim.apps.cli import main
+from teleop_sim.apps.recording import (
     RecordingError,
     collect_events,
     contact_events,
@@ -32,7 +31,8 @@ from teleop_sim.recording import (
     spawn_viewer,
     time_column,
 )
-from teleop_sim.scenario import dump_toml, scenario_from_dict
+from teleop_sim.core.scenario import dump_toml, scenario_from_dict
+from teleop_sim.engine.system import run
 
 from .conftest import scenario_dict
 

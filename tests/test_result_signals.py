@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from teleop_sim.loop import run
-from teleop_sim.scenario import scenario_from_dict
+from teleop_sim.core.scenario import scenario_from_dict
+from teleop_sim.engine.system import run
 
 from .conftest import scenario_dict
 
@@ -102,7 +102,7 @@ def test_joint_space_external_force_on_a_rotary_arm() -> None:
     )
     data["controller"] = {"kind": "none"}
     r = run(scenario_from_dict(data))
-    from teleop_sim.dynamics import ArmDynamics
+    from teleop_sim.core.dynamics import ArmDynamics
 
     dyn = ArmDynamics.from_arm("omni", params=side["params"], lock=side["lock"])
     inertia = float(dyn.mass_matrix(np.zeros(1))[0, 0])
@@ -117,7 +117,7 @@ def test_joint_space_forces_equal_jacobian_transpose_of_the_tip_force() -> None:
     Tolerance 1e-12 N·m: the two are the same product, up to rounding."""
     import mujoco
 
-    from teleop_sim.sites import SiteBuild, build_world
+    from teleop_sim.core.world import SiteBuild, build_world
 
     for arm, q0 in (("planar_2dof", [0.7, -1.2]), ("omni", [0.3, 0.4, -0.6])):
         side = {"arm": arm, "params": {}, "q0": q0}

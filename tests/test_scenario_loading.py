@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from teleop_sim.errors import ScenarioError
-from teleop_sim.scenario import (
+from teleop_sim.core.errors import ScenarioError
+from teleop_sim.core.scenario import (
     apply_overrides,
     dump_toml,
     load_scenario,

@@ -20,8 +20,8 @@ from typing import Any
 
 import pytest
 
-from teleop_sim.loop import run
-from teleop_sim.scenario import load_scenario, scenario_from_dict
+from teleop_sim.core.scenario import load_scenario, scenario_from_dict
+from teleop_sim.engine.system import run
 
 from .conftest import REPO, scenario_dict
 

@@ -13,10 +13,10 @@ import math
 import numpy as np
 import pytest
 
-from teleop_sim.errors import ScenarioError
-from teleop_sim.loop import run
-from teleop_sim.scenario import scenario_from_dict
-from teleop_sim.sensors import lowpass_alpha
+from teleop_sim.core.errors import ScenarioError
+from teleop_sim.core.scenario import scenario_from_dict
+from teleop_sim.core.sensors import lowpass_alpha
+from teleop_sim.engine.system import run
 
 from .conftest import scenario_dict
 

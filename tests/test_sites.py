@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from teleop_sim.sites import SiteBuild, build_world
+from teleop_sim.core.world import SiteBuild, build_world
 
 ARMS = ["linear_1dof", "planar_2dof", "scara", "planar_kyoto", "omni"]
 

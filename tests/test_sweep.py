@@ -13,12 +13,12 @@ from pathlib import Path
 
 import pytest
 
-from teleop_sim.cli import main
-from teleop_sim.errors import ConfigError
-from teleop_sim.loop import run
-from teleop_sim.scenario import dump_toml, load_scenario
-from teleop_sim.sweep import GridAxis, parse_grid, run_sweep, toml_value
-from teleop_sim.sweep_plot import imaida_boundary, imaida_boundary_params, plot_heatmap
+from teleop_sim.apps.cli import main
+from teleop_sim.apps.sweep import GridAxis, parse_grid, run_sweep, toml_value
+from teleop_sim.apps.sweep_plot import imaida_boundary, imaida_boundary_params, plot_heatmap
+from teleop_sim.core.errors import ConfigError
+from teleop_sim.core.scenario import dump_toml, load_scenario
+from teleop_sim.engine.system import run
 
 from .conftest import scenario_dict
 

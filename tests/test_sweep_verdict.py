@@ -11,12 +11,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from teleop_sim.cli import main
-from teleop_sim.errors import ConfigError
-from teleop_sim.scenario import dump_toml, load_scenario
-from teleop_sim.sweep import run_sweep
-from teleop_sim.sweep_plot import color_norm, imaida_boundary, plot_heatmap
-from teleop_sim.sweep_verdict import VerdictConfig, make_verdict, parse_verdict_items
+from teleop_sim.apps.cli import main
+from teleop_sim.apps.sweep import run_sweep
+from teleop_sim.apps.sweep_plot import color_norm, imaida_boundary, plot_heatmap
+from teleop_sim.core.errors import ConfigError
+from teleop_sim.core.scenario import dump_toml, load_scenario
+from teleop_sim.core.sweep_verdict import VerdictConfig, make_verdict, parse_verdict_items
 
 from .conftest import scenario_dict
 
@@ -159,7 +159,7 @@ def test_color_scale_and_diverged_markers(tmp_path: Path) -> None:
     assert path.stat().st_size > 10_000 and set(plt.get_fignums()) == before  # closed
     diverged = [r for r in res.rows if r["status"] == "diverged"]
     assert len(diverged) == 2
-    from teleop_sim.sweep_plot import _mark_points
+    from teleop_sim.apps.sweep_plot import _mark_points
 
     fig, ax = plt.subplots()
     (h,) = _mark_points(ax, res, np.array([1000.0, 1e-6]), np.array([1.0, 1000.0]))

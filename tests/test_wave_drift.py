@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from teleop_sim.loop import run
-from teleop_sim.scenario import scenario_from_dict
+from teleop_sim.core.scenario import scenario_from_dict
+from teleop_sim.engine.system import run
 
 from .conftest import scenario_dict
 
@@ -56,7 +56,7 @@ def test_drift_grows_per_cycle_without_compensation_and_stays_bounded_with_it() 
 def test_wave_integrals_restore_x_sd_equal_x_m_under_jitter_and_loss() -> None:
     """Exponential jitter (20 ms + Exp(30 ms), reordering: late packets are dropped) and 20 %
     Bernoulli loss on both lines, 4 cycles. At rest x_sd = x_m is an identity of the integrals
-    (module docstring of teleop_sim.controllers.wave); measured 7e-8 m (what is left of the
+    (module docstring of teleop_sim.core.controllers.wave); measured 7e-8 m (what is left of the
     settling), bound 1e-6 m. The plain transform keeps ~1e-4 m (measured), bound > 2e-5 m."""
     line = {"kind": "jitter", "base": 0.02, "distribution": "exponential", "scale": 0.03,
             "loss": {"kind": "bernoulli", "p": 0.2}}

@@ -1,1 +1,0 @@
-"""Sub-command modules of the ``teleop-sim`` CLI (see :mod:`teleop_sim.cli_extra`)."""

@@ -1,4 +1,0 @@
-"""Controller families. Each module registers one ``[controller] kind`` (see registry.py).
-
-The site-controller protocol is in :mod:`teleop_sim.controllers.base`.
-"""

@@ -1,0 +1,181 @@
+"""The site-controller protocol every controller family implements.
+
+A family (``[controller] kind = "..."``) builds a :class:`ControllerPair` — one
+:class:`SiteController` per site. A site controller sees only what its side really has: its own
+arm's sensors (an :class:`~teleop_sim.core.world.ArmView`: q, q', q'' of the last step, tip pose,
+interaction force) and the newest packet that has *arrived* over the channel (``inbox``, a flat
+float array laid out by the other side's :class:`Layout`). It declares what it sends (its
+``outbox`` layout). Force loop-back (Cho & Park) is then just the master echoing a received
+signal.
+
+Per control tick k (t = k·dt) the loop calls ``master.step(k, t, inbox_from_slave)`` and
+``slave.step(k, t, inbox_from_master)`` (on a zero-delay link preceded by the sender's
+``measure(k, t)``, whose outbox is exchanged before either side steps:
+:mod:`teleop_sim.core.channel.exchange`); each writes its joint torques into ``self.tau`` (n,) and
+the signals
+it sends into ``self.outbox``. Before the first tick the loop calls ``reset()``, which must fill
+``outbox`` with the initial values (the other side holds them until the first packet arrives: the
+theory's x(t) = x(0) for t < 0).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from teleop_sim.core.world import ArmView
+
+
+class Layout:
+    """Names and sizes of signals in a flat packet payload: ``Layout([("q", 2), ("qd", 2)])``."""
+
+    def __init__(self, fields: Sequence[tuple[str, int]]) -> None:
+        self.fields = tuple((str(n), int(s)) for n, s in fields)
+        self.slices: dict[str, slice] = {}
+        start = 0
+        for name, size in self.fields:
+            if name in self.slices:
+                raise ValueError(f"duplicate signal '{name}' in layout")
+            self.slices[name] = slice(start, start + size)
+            start += size
+        self.width = start
+
+    def __getitem__(self, name: str) -> slice:
+        return self.slices[name]
+
+    def names(self) -> list[str]:
+        return [n for n, _ in self.fields]
+
+
+@dataclass
+class ChunkClock:
+    """The tick of row 0 of the current chunk of trace rows; one per run, shared by every
+    context of it (moved by the engine at each chunk)."""
+
+    k0: int = 0
+
+
+@dataclass
+class SiteContext:
+    """What a site controller may use: its own arm and the run's clock.
+
+    ``n_ticks`` is the number of rows of a trace buffer (a chunk of ticks, not the run's
+    length: a run may go on for as long as its caller steps it); ``k0`` is the tick of row 0 of
+    the current chunk (``clock.k0``, moved by the engine; contexts derived from this one must
+    share its ``clock``), so tick k's trace row is ``k - ctx.k0``.
+
+    ``dynamics`` builds (lazily, once) the Pinocchio model of this side's arm file after locking
+    and overrides (:class:`teleop_sim.core.dynamics.ArmDynamics`).
+    """
+
+    side: str  # "master" or "slave"
+    view: ArmView
+    dt: float
+    n_ticks: int
+    dynamics_factory: Callable[[], object] | None = None
+    _dynamics: object | None = field(default=None, repr=False)
+    clock: ChunkClock = field(default_factory=ChunkClock)
+
+    @property
+    def k0(self) -> int:
+        """Tick of row 0 of the trace buffers (tick k writes row ``k - k0``)."""
+        return self.clock.k0
+
+    @property
+    def n(self) -> int:
+        return self.view.n
+
+    def dynamics(self) -> object:
+        if self._dynamics is None:
+            if self.dynamics_factory is None:
+                raise RuntimeError(f"no dynamics model available for the {self.side}")
+            self._dynamics = self.dynamics_factory()
+        return self._dynamics
+
+
+@dataclass
+class PairContext:
+    """Both sides' contexts plus the channel's nominal delays (s), for families that need them.
+
+    ``T1`` (master → slave) and ``T2`` (slave → master) are the nominal constant delays of the
+    scenario (the mean/offset for time-varying profiles); a controller that depends on the delay
+    is documented as such (Do & Namerikawa's delay-rate gain scaling reads the delay signal).
+    """
+
+    master: SiteContext
+    slave: SiteContext
+    T1: float
+    T2: float
+
+
+class SiteController:
+    """Base class: holds ``tau`` (n,), ``outbox`` (layout width,) and optional traces.
+
+    ``tau`` is a view of this arm's ``MjData.ctrl`` entries: write it in place
+    (``self.tau[:] = ...`` / ``self.tau[0] = ...``), never rebind it.
+
+    ``traces`` maps a signal name to a preallocated (n_ticks,) or (n_ticks, m) array the
+    controller fills at row ``k - self.ctx.k0`` at tick k (e.g. variable damping,
+    passivity-observer energy); the engine streams each chunk of rows into the record as
+    ``<side>.ctrl.<name>`` and zeroes the buffers for the next chunk.
+    """
+
+    layout: Layout = Layout([])
+
+    def __init__(self, ctx: SiteContext, layout: Layout, peer_layout: Layout) -> None:
+        self.ctx = ctx
+        self.view = ctx.view
+        self.n = ctx.view.n
+        self.layout = layout
+        self.peer = peer_layout
+        # a view of MjData.ctrl: writing tau is commanding the motors (no copy in the loop)
+        self.tau = ctx.view.ctrl
+        self.outbox = np.zeros(layout.width)
+        self.traces: dict[str, np.ndarray] = {}
+
+    def add_traces(self, *names: str, per_joint: bool = True) -> None:
+        """Preallocate ``traces[name]``: (n_ticks,) for one joint or ``per_joint=False``, else
+        (n_ticks, n)."""
+        ticks = self.ctx.n_ticks
+        shape = (ticks,) if self.n == 1 or not per_joint else (ticks, self.n)
+        for name in names:
+            self.traces[name] = np.zeros(shape)
+
+    def reset(self) -> None:
+        """Prepare for tick 0 and fill ``outbox`` with the initial values."""
+        self.tau[:] = 0.0
+
+    def measure(self, k: int, t: float) -> None:
+        """Read this side's sensors at the start of tick k into ``outbox``, before any control.
+
+        On a zero-delay link the loop calls it and sends the outbox *before* either side's
+        :meth:`step` (same-sample exchange, :mod:`teleop_sim.core.channel.exchange`): a family
+        writes its
+        measured signals here (q_k, q̇_k, the force sensor's reading, accelerations) and leaves
+        the signals it computes from its inbox at their tick k−1 values. :meth:`step` must not
+        depend on the loop having called it (on delayed links the loop does not). The default
+        writes nothing: the packet is then the tick k−1 outbox, as on a delayed link.
+        """
+
+    def step(self, k: int, t: float, inbox: np.ndarray) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+@dataclass
+class ControllerPair:
+    master: SiteController
+    slave: SiteController
+
+
+def wrapping_pair(inner: ControllerPair, master: SiteController,
+                  slave: SiteController) -> ControllerPair:
+    """A pair of sides that wrap ``inner``'s sides (TDPA, task space): the declared position and
+    force scales carry over from the wrapped pair, which stays reachable as ``pair.inner``."""
+    pair = ControllerPair(master, slave)
+    for attr in ("position_scale", "force_scale"):
+        if hasattr(inner, attr):
+            setattr(pair, attr, getattr(inner, attr))
+    pair.inner = inner  # type: ignore[attr-defined]
+    return pair

@@ -1,0 +1,357 @@
+"""``kind = "impedance_loopback"``: Cho & Park's master/slave impedance controllers with force
+loop-back (KSME Int. J. 2004, seed 001).
+
+1-DOF per side; the master may be rotary and the slave linear (Table 2: k_p in m/rad, k_f in m).
+Plants (eqs 1-2), x in rad or m, f in N·m or N::
+
+    m_m ẍ_m + b_m ẋ_m = u_m + f_h          f_h: force the operator applies to the master
+    m_s ẍ_s + b_s ẋ_s = u_s − f_e          f_e: force the slave applies to its environment
+
+Desired impedances (eqs 4, 6) with the delayed signals x_m^d = x_m(t − T1), f_h^d = f_h(t − T1),
+f_e^d = f_e(t − T2), f_e^dd = f_e(t − T1 − T2)::
+
+    m̄_m ẍ_m + b̄_m ẋ_m + k̄_m x_m = f_h − k_f f_e^d
+    m̄_s (ẍ_s − k_p ẍ_m^d) + b̄_s (ẋ_s − k_p ẋ_m^d) + k̄_s (x_s − k_p x_m^d) = −f_e
+
+Control laws (r_m = m_m/m̄_m, r_s = m_s/m̄_s)::
+
+    u_m = (b_m − r_m b̄_m) ẋ_m + (r_m − 1) f_h − r_m (k_f f_e^d + k̄_m x_m)                 (5)
+    u_s = (b_s − r_s b̄_s) ẋ_s − r_s k̄_s x_s + (m_s/m̄_m) k_p f_h^d
+          + m_s k_p [(b̄_s/m̄_s − b̄_m/m̄_m) ẋ_m^d + (k̄_s/m̄_s − k̄_m/m̄_m) x_m^d]
+          + (1 − r_s) f_e − (m_s/m̄_m) k_p k_f f_e^dd                                       (7)
+
+Reading of the OCR'd eq. (7): its f_e coefficient prints as (m̄_m − m_s)/m̄_m and its first
+term as (b_s − (m/m̄_s) b̄_s). Eliminating ẍ_s from (2) and (6), with ẍ_m^d taken from (4)
+delayed by T1, gives (m̄_s − m_s)/m̄_s = 1 − r_s and m = m_s; that is also the only reading for
+which the paper's own h22 = s/(m̄_s s² + b̄_s s + k̄_s) (eq. 9) holds, so it is used here.
+
+Force loop-back: the slave sends f_e, the master echoes the f_e^d it received, and the slave
+receives f_e^dd = f_e(t − T1 − T2) without knowing either delay. The slave's eq. (7) also needs
+f_h^d, so the master sends (x_m, ẋ_m, f_h, f_e^d) and the slave (x_s, ẋ_s, f_e).
+
+Sensors: x, ẋ are the joint's q, q̇ at tick k; f_h and f_e are the hand/tool force sensors
+(:meth:`~teleop_sim.core.world.ArmView.force_world` mapped to the joint by Jᵀ), i.e. the force of
+the previous physics step, as a sampled force sensor reads it. The plant parameters m, b in
+(5), (7) default to the arm's own model (Pinocchio M(q0) including armature, and the joint's
+viscous damping), excluding the hand and any grasped object (those sit beyond the sensors).
+A large r_m = m_m/m̄_m multiplies the one-step-old f_h by (r_m − 1): with a heavy hand on the
+master, (r_m − 1) m_hand/(m_m + m_hand) < 1 is needed for that sampled feedback to be stable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+from pydantic import Field
+
+from teleop_sim.core.config import ConfigModel
+from teleop_sim.core.controllers.base import (
+    ControllerPair,
+    Layout,
+    PairContext,
+    SiteContext,
+    SiteController,
+)
+from teleop_sim.core.controllers.registry import register
+from teleop_sim.core.errors import ConfigError
+
+if TYPE_CHECKING:  # the analysis package imports matplotlib: loaded only when a two-port is built
+    from teleop_sim.core.analysis.model import LinearTeleoperator
+
+
+class DesiredImpedance(ConfigModel):
+    """Target impedance m̄ ẍ + b̄ ẋ + k̄ x of one side (eqs 4, 6)."""
+
+    mass: float = Field(gt=0, description="m̄ (kg, or kg·m² for a rotary master)")
+    damping: float = Field(ge=0, description="b̄ (N·s/m, or N·m·s/rad)")
+    stiffness: float = Field(ge=0, description="k̄ (N/m, or N·m/rad)")
+
+
+class PlantModel(ConfigModel):
+    """Plant m ẍ + b ẋ of eqs 1-2 as the controller models it."""
+
+    mass: float = Field(gt=0, description="m (kg, or kg·m²)")
+    damping: float = Field(0.0, ge=0, description="b (N·s/m, or N·m·s/rad)")
+
+
+class ChoParkParams(ConfigModel):
+    """Cho & Park impedance controllers (eqs 5, 7) with scale factors k_p, k_f (eq. 3)."""
+
+    master_impedance: DesiredImpedance = Field(
+        description="desired master impedance m̄_m, b̄_m, k̄_m (Table 2: 0.02 kg·m², "
+        "0.05 N·m·s, 0.04 N·m)")
+    slave_impedance: DesiredImpedance = Field(
+        description="desired slave impedance m̄_s, b̄_s, k̄_s (Table 2 stable set: 0.09 kg, "
+        "5.5 N·s/m, 45 N/m; unstable set: 0.09, 3.73, 80)")
+    k_p: float = Field(1.0, gt=0, description="position scale x_s = k_p x_m (m/rad for a rotary "
+                       "master and linear slave; Table 2: 0.1)")
+    k_f: float = Field(1.0, gt=0, description="force scale f_h = k_f f_e (m, i.e. N·m per N, for "
+                       "a rotary master; Table 2: 0.05)")
+    plant_master: PlantModel | None = Field(
+        None, description="master plant m_m, b_m used in eq. 5; default: the arm's own model")
+    plant_slave: PlantModel | None = Field(
+        None, description="slave plant m_s, b_s used in eq. 7; default: the arm's own model")
+
+
+#: Cho & Park Table 2 as ``[controller]`` tables: ``TABLE2["stable"]`` / ``TABLE2["unstable"]``
+#: (the same numbers as :data:`teleop_sim.core.analysis.cho_park.TABLE2_STABLE` etc.; T_max = 1.5
+#: s).
+TABLE2 = {
+    name: {"kind": "impedance_loopback", "k_p": 0.1, "k_f": 0.05,
+           "master_impedance": {"mass": 0.02, "damping": 0.05, "stiffness": 0.04},
+           "slave_impedance": slave}
+    for name, slave in (("stable", {"mass": 0.09, "damping": 5.50, "stiffness": 45.0}),
+                        ("unstable", {"mass": 0.09, "damping": 3.73, "stiffness": 80.0}))
+}
+
+
+@dataclass(frozen=True)
+class Plant1DOF:
+    """Real plant parameters of both sides for the two-port (eqs 1-2)."""
+
+    master_mass: float
+    master_damping: float
+    slave_mass: float
+    slave_damping: float
+
+
+def identify_plant(ctx: SiteContext) -> PlantModel:
+    """m = M(q0) (Pinocchio, with armature) and b = the joint's viscous damping of a 1-DOF arm."""
+    if ctx.n != 1:
+        raise ConfigError(f"impedance_loopback: the {ctx.side} arm has {ctx.n} joints "
+                          f"({', '.join(ctx.view.info.joints)}); Cho & Park's controllers are "
+                          "1-DOF: lock the other joints (e.g. lock = [\"shoulder\", \"elbow\"])")
+    dyn = ctx.dynamics()
+    mass = float(dyn.mass_matrix(np.array(ctx.view.q, dtype=float))[0, 0])  # type: ignore[attr-defined]
+    damping = float(dyn.damping[0])  # type: ignore[attr-defined]
+    return PlantModel(mass=mass, damping=damping)
+
+
+class JointForce:
+    """``sign`` × Jᵀ f of a 1-DOF arm's tip-force sensor (N or N·m) as a float, cheap per tick.
+
+    For a slide joint J is constant, so the map is precomputed; for a hinge it is recomputed.
+    Also used by :mod:`.four_channel`.
+    """
+
+    def __init__(self, view, sign: float) -> None:
+        self.view = view
+        self.sign = sign
+        # a sensed view (teleop_sim.core.sensors) has its own force: read it, not MjData's sensor
+        self.slide = (view.joint_types[0] == int(mujoco.mjtJoint.mjJNT_SLIDE)
+                      and not getattr(view, "sensed", False))
+        # slide arm: the Jacobian and the sensor site's orientation are constant, so
+        # sign·Jᵀ R f_local = g · f_local with g precomputed (3 float products per tick)
+        col = view.tip_jacobian()[:, 0] * sign
+        rot = view.data.site_xmat[view.sensor_site].reshape(3, 3)
+        self.g = [float(x) for x in rot.T @ col]
+        self.sensordata = view.data.sensordata
+        self.adr = view.force_adr
+
+    def __call__(self) -> float:
+        if self.slide:
+            s, a, g = self.sensordata, self.adr, self.g
+            return g[0] * float(s[a]) + g[1] * float(s[a + 1]) + g[2] * float(s[a + 2])
+        return self.sign * float(self.view.generalized(self.view.force_world())[0])
+
+
+class ChoParkMaster(SiteController):
+    """Eq. (5). Sends x_m, ẋ_m, f_h and echoes the received f_e^d (the loop-back)."""
+
+    def __init__(self, ctx: SiteContext, layout: Layout, peer: Layout, params: ChoParkParams,
+                 plant: PlantModel) -> None:
+        super().__init__(ctx, layout, peer)
+        imp = params.master_impedance
+        r = plant.mass / imp.mass
+        self.c_v = plant.damping - r * imp.damping
+        self.c_fh = r - 1.0
+        self.c_fe = r * params.k_f
+        self.c_x = r * imp.stiffness
+        # operator force on the master = −(force the master exerts on the hand)
+        self.f_h = JointForce(self.view, -1.0)
+        self._in_fe = peer["f_e"].start
+        self._o = [layout[n].start for n in ("x", "xd", "f_h", "f_e_echo")]
+        self.add_traces("f_h", per_joint=False)
+
+    def reset(self) -> None:
+        super().reset()
+        o = self._o
+        self.outbox[o[0]] = self.view.q[0]
+        self.outbox[o[1]] = self.view.qd[0]
+        self.outbox[o[2]] = self.f_h()
+        self.outbox[o[3]] = 0.0
+
+    def measure(self, k: int, t: float) -> None:
+        """x_m, ẋ_m, f_h of tick k; the echo keeps the f_e^d received at tick k−1."""
+        o, out = self._o, self.outbox
+        out[o[0]] = self.view.q[0]
+        out[o[1]] = self.view.qd[0]
+        out[o[2]] = self.f_h()
+
+    def step(self, k: int, t: float, inbox: np.ndarray) -> None:
+        x = float(self.view.q[0])
+        v = float(self.view.qd[0])
+        f_h = self.f_h()
+        f_e_d = float(inbox[self._in_fe])
+        self.tau[0] = self.c_v * v + self.c_fh * f_h - self.c_fe * f_e_d - self.c_x * x
+        o, out = self._o, self.outbox
+        out[o[0]] = x
+        out[o[1]] = v
+        out[o[2]] = f_h
+        out[o[3]] = f_e_d
+        self.traces["f_h"][k - self.ctx.k0] = f_h
+
+
+class ChoParkSlave(SiteController):
+    """Eq. (7) with f_e^dd taken from the master's echo. Sends x_s, ẋ_s, f_e."""
+
+    def __init__(self, ctx: SiteContext, layout: Layout, peer: Layout, params: ChoParkParams,
+                 plant: PlantModel) -> None:
+        super().__init__(ctx, layout, peer)
+        mi, si = params.master_impedance, params.slave_impedance
+        ms, kp, kf = plant.mass, params.k_p, params.k_f
+        r = ms / si.mass
+        self.c_v = plant.damping - r * si.damping
+        self.c_x = r * si.stiffness
+        self.c_fh = ms / mi.mass * kp
+        self.c_vm = ms * kp * (si.damping / si.mass - mi.damping / mi.mass)
+        self.c_xm = ms * kp * (si.stiffness / si.mass - mi.stiffness / mi.mass)
+        self.c_fe = 1.0 - r
+        self.c_fedd = ms / mi.mass * kp * kf
+        self.f_e = JointForce(self.view, 1.0)
+        self._i = [peer[n].start for n in ("x", "xd", "f_h", "f_e_echo")]
+        self._o = [layout[n].start for n in ("x", "xd", "f_e")]
+        self.add_traces("f_e_dd", "f_e", per_joint=False)
+
+    def reset(self) -> None:
+        super().reset()
+        o = self._o
+        self.outbox[o[0]] = self.view.q[0]
+        self.outbox[o[1]] = self.view.qd[0]
+        self.outbox[o[2]] = self.f_e()
+
+    def measure(self, k: int, t: float) -> None:
+        """x_s, ẋ_s, f_e of tick k (all measurements)."""
+        o, out = self._o, self.outbox
+        out[o[0]] = self.view.q[0]
+        out[o[1]] = self.view.qd[0]
+        out[o[2]] = self.f_e()
+
+    def step(self, k: int, t: float, inbox: np.ndarray) -> None:
+        x = float(self.view.q[0])
+        v = float(self.view.qd[0])
+        f_e = self.f_e()
+        i = self._i
+        xm = float(inbox[i[0]])
+        vm = float(inbox[i[1]])
+        fh = float(inbox[i[2]])
+        fe_dd = float(inbox[i[3]])
+        self.tau[0] = (self.c_v * v - self.c_x * x + self.c_fh * fh + self.c_vm * vm
+                       + self.c_xm * xm + self.c_fe * f_e - self.c_fedd * fe_dd)
+        o, out = self._o, self.outbox
+        out[o[0]] = x
+        out[o[1]] = v
+        out[o[2]] = f_e
+        self.traces["f_e_dd"][k - self.ctx.k0] = fe_dd
+        self.traces["f_e"][k - self.ctx.k0] = f_e
+
+
+LAYOUT_MASTER = Layout([("x", 1), ("xd", 1), ("f_h", 1), ("f_e_echo", 1)])
+LAYOUT_SLAVE = Layout([("x", 1), ("xd", 1), ("f_e", 1)])
+
+
+@register("impedance_loopback", ChoParkParams)
+def build_cho_park(params: ChoParkParams, ctx: PairContext) -> ControllerPair:
+    """Cho & Park: master/slave impedance control with force loop-back, eqs 5 and 7."""
+    pm = params.plant_master or identify_plant(ctx.master)
+    ps = params.plant_slave or identify_plant(ctx.slave)
+    for side in (ctx.master, ctx.slave):
+        if side.n != 1:
+            raise ConfigError(f"impedance_loopback: the {side.side} arm has {side.n} joints; "
+                              "expected 1 (lock the others)")
+    master = ChoParkMaster(ctx.master, LAYOUT_MASTER, LAYOUT_SLAVE, params, pm)
+    slave = ChoParkSlave(ctx.slave, LAYOUT_SLAVE, LAYOUT_MASTER, params, ps)
+    pair = ControllerPair(master, slave)
+    pair.position_scale = params.k_p  # type: ignore[attr-defined]
+    pair.force_scale = params.k_f  # type: ignore[attr-defined]
+    pair.plants = (pm, ps)  # type: ignore[attr-defined]
+    return pair
+
+
+# ------------------------------------------------------------------------------------------
+# frequency-domain view
+
+
+def two_port(params: ChoParkParams, plant: Plant1DOF | None = None, T1: float = 0.0,
+             T2: float = 0.0, *, use_analysis: bool = True) -> LinearTeleoperator:
+    """The two-port of controllers (5), (7) on the real plant ``plant`` with delays T1, T2 (s).
+
+    Delegates to :func:`teleop_sim.core.analysis.cho_park.cho_park` (port convention [I1, I2, V1,
+    V2] = [ẋ_m, −ẋ_s, f_h, f_e]; Cho & Park's f_e is already the force on the environment).
+    The controller's plant models (``plant_master``/``plant_slave``, default: the real plant)
+    are the model values inside (5) and (7); when they equal ``plant`` this is the paper's
+    hybrid matrix (9): h11 = m̄_m s + b̄_m + k̄_m/s, h12 = k_f e^{−sT2}, h21 = −k_p e^{−sT1},
+    h22 = s/(m̄_s s² + b̄_s s + k̄_s). Without ``plant`` the model cancels exactly (eq. 9).
+
+    ``use_analysis = False`` builds this module's own kernel instead (an independent
+    derivation, kept so that the two can be checked against each other), with m', b' the real
+    plant, m, b the controller's model, e1 = e^{−sT1}, e2 = e^{−sT2}::
+
+        (m'_m s + b'_m − b_m + r_m b̄_m + r_m k̄_m/s) I1 − r_m V1 + r_m k_f e2 V2 = 0
+        (−m'_s s − b'_s + b_s − r_s b̄_s − r_s k̄_s/s) I2
+            − m_s k_p e1 [(b̄_s/m̄_s − b̄_m/m̄_m) + (k̄_s/m̄_s − k̄_m/m̄_m)/s] I1
+            − (m_s/m̄_m) k_p e1 V1 + (r_s + (m_s/m̄_m) k_p k_f e1 e2) V2 = 0
+    """
+    from teleop_sim.core.analysis.cho_park import cho_park
+    from teleop_sim.core.analysis.model import LinearTeleoperator
+
+    mi, si = params.master_impedance, params.slave_impedance
+    if use_analysis:
+        kw: dict[str, float] = {}
+        if plant is not None:
+            cm = params.plant_master or PlantModel(mass=plant.master_mass,
+                                                   damping=plant.master_damping)
+            cs = params.plant_slave or PlantModel(mass=plant.slave_mass,
+                                                  damping=plant.slave_damping)
+            kw = dict(m_m=plant.master_mass, b_m=plant.master_damping, m_s=plant.slave_mass,
+                      b_s=plant.slave_damping, m_m_model=cm.mass, b_m_model=cm.damping,
+                      m_s_model=cs.mass, b_s_model=cs.damping)
+        return cho_park(mbar_m=mi.mass, bbar_m=mi.damping, kbar_m=mi.stiffness,
+                        mbar_s=si.mass, bbar_s=si.damping, kbar_s=si.stiffness,
+                        k_p=params.k_p, k_f=params.k_f, T1=T1, T2=T2, **kw)
+    if T1 < 0 or T2 < 0:
+        raise ConfigError(f"delays T1 = {T1}, T2 = {T2} s; expected values >= 0")
+    real = plant or Plant1DOF(1.0, 0.0, 1.0, 0.0)
+    cm = params.plant_master or PlantModel(mass=real.master_mass, damping=real.master_damping)
+    cs = params.plant_slave or PlantModel(mass=real.slave_mass, damping=real.slave_damping)
+    if plant is None:  # exact model: the real plant is the controller's model
+        real = Plant1DOF(cm.mass, cm.damping, cs.mass, cs.damping)
+    kp, kf = params.k_p, params.k_f
+    rm, rs = cm.mass / mi.mass, cs.mass / si.mass
+
+    def kernel(s: np.ndarray) -> np.ndarray:
+        e1, e2 = np.exp(-s * T1), np.exp(-s * T2)
+        ker = np.zeros((s.size, 2, 4), dtype=complex)
+        ker[:, 0, 0] = (real.master_mass * s + real.master_damping - cm.damping
+                        + rm * mi.damping + rm * mi.stiffness / s)
+        ker[:, 0, 2] = -rm
+        ker[:, 0, 3] = rm * kf * e2
+        ker[:, 1, 1] = (-real.slave_mass * s - real.slave_damping + cs.damping
+                        - rs * si.damping - rs * si.stiffness / s)
+        ker[:, 1, 0] = -cs.mass * kp * e1 * (
+            (si.damping / si.mass - mi.damping / mi.mass)
+            + (si.stiffness / si.mass - mi.stiffness / mi.mass) / s)
+        ker[:, 1, 2] = -cs.mass / mi.mass * kp * e1
+        ker[:, 1, 3] = rs + cs.mass / mi.mass * kp * kf * e1 * e2
+        return ker
+
+    values = dict(k_p=kp, k_f=kf, mbar_m=mi.mass, bbar_m=mi.damping, kbar_m=mi.stiffness,
+                  mbar_s=si.mass, bbar_s=si.damping, kbar_s=si.stiffness, T1=T1, T2=T2,
+                  m_m=real.master_mass, b_m=real.master_damping, m_s=real.slave_mass,
+                  b_s=real.slave_damping, m_m_model=cm.mass, b_m_model=cm.damping,
+                  m_s_model=cs.mass, b_s_model=cs.damping)
+    return LinearTeleoperator(family="cho_park", params=values, kernel_fn=kernel, T1=T1, T2=T2,
+                              label="Cho & Park (controller module's kernel)")

@@ -1,0 +1,370 @@
+"""``kind = "wave_variables"``: wave-variable (scattering) coupling with wave impedance b.
+
+Anderson & Spong (IEEE TAC 1989) showed that a delayed force-velocity channel is passive for any
+constant delay once it transmits scattering (wave) variables; Niemeyer & Slotine (1991, 1997)
+wrote it as the wave transform with wave impedance b (N·s/m, or N·m·s/rad), per joint::
+
+    u = (b ẋ + F) / sqrt(2b)      (forward wave, master → slave)
+    v = (b ẋ − F) / sqrt(2b)      (backward wave, slave → master)
+
+Master (velocity in, force out): with the received v_m = v_s(t − T2)::
+
+    F_m = b ẋ_m − sqrt(2b) v_m,    u_m = sqrt(2b) ẋ_m − v_m,    τ_m = −F_m − B_m ẋ_m
+
+Slave (wave in, velocity command out): with the received u_s = u_m(t − T1), a PD coupling
+F_s = B_s (ẋ_sd − ẋ_s) + K_s (x_sd − x_s) drives the slave towards the decoded command ẋ_sd and
+its integral x_sd; F_s and ẋ_sd depend on each other through the transform
+ẋ_sd = (sqrt(2b) u_s − F_s)/b, so they are solved together::
+
+    F_s = [B_s (sqrt(2b) u_s / b − ẋ_s) + K_s (x_sd − x_s)] / (1 + B_s/b)
+    ẋ_sd = (sqrt(2b) u_s − F_s) / b,    v_s = u_s − sqrt(2/b) F_s,    τ_s = F_s
+
+and x_sd advances by Δt·ẋ_sd after the tick. Power balance per tick (an identity of the
+transform): F_m ẋ_m = (u_m² − v_m²)/2 enters the channel at the master and F_s ẋ_sd =
+(u_s² − v_s²)/2 leaves it at the slave, so the energy inside the channel is Σ over the waves in
+flight of (u² + v²)/2·Δt ≥ 0 for any constant delays: the channel generates no energy. With
+time-varying delays it does (not compensated here).
+
+The master's velocity is its measured q̇ at tick k; no force sensor is used.
+
+**Drift compensation** (``drift = "wave_integral"``; default ``"none"``). With the plain
+transform the slave integrates every wave sample as often as the channel delivers it: a lost
+packet repeats the previous sample, a reordered one is skipped, a growing delay stretches the
+samples, a shrinking one drops them — so x_sd wanders away from x_m, by an amount that grows
+each cycle when the delay varies in step with the motion (tested: ×3 over 3× the cycles).
+Niemeyer & Slotine ("Telemanipulation with time delays", IJRR 23(9), 2004) transmit the wave
+integrals instead; here each side sends, besides the wave, its running integral
+
+    U_m(k) = Σ_{j<=k} u_m(j) Δt,        V_s(k) = Σ_{j<=k} v_s(j) Δt
+
+and decodes the received wave as the increment of the newest integral it holds,
+u_s(k) = (U_rx(k) − U_rx(k−1)) / Δt (zero while the held packet does not change, the whole
+missed integral when a newer one arrives), and likewise v_m from V. Then
+x_sd(k) = x_sd(0) + (sqrt(2b) U_rx(k) − Σ F_s Δt) / b exactly, whatever was lost, reordered or
+delayed, and at rest (ẋ = 0, F_m = F_s = 0, every integral received) the transform's identities
+U_m = sqrt(2b) x_m − V_m, V_s = U_s − sqrt(2/b) Σ F_s Δt give x_sd − x_sd(0) = x_m − x_m(0):
+no drift (tested to 1e-6 m under jitter and 20 % loss, where the plain transform keeps
+~1e-4 m). With a lossless constant delay both modes are the same (to rounding). The price:
+a catch-up increment after a gap of m ticks carries energy up to m times what was sent over
+the gap (Cauchy–Schwarz on (Σ u Δt)² / Δt), so the channel is passive only while every packet
+arrives in order; Niemeyer & Slotine bound that with an energy-limited reconstruction, which is
+not implemented here — wrap the scheme in ``tdpa`` for a passivity guarantee.
+``space = "task"`` (planar 2-DOF arms): one wave pair per task axis on the tip velocity ẋ = J q̇,
+F mapped as τ = Jᵀ F (:mod:`teleop_sim.core.controllers.task_space`); b, K_s, B_s, B_m in N·s/m and
+N/m. Static contact transmits F_s = F_m, i.e. f_env = F_op, with x_sd − x_s = F_op / K_s (tested).
+
+Traces: master ``u``, ``v``, ``F``, ``power`` (F_m ẋ_m); slave ``u``, ``v``, ``F``, ``xd_des``,
+``x_des``, ``power`` (F_s ẋ_sd); with ``wave_integral`` ``u`` / ``v`` are the decoded waves.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+from pydantic import Field
+
+from teleop_sim.core.controllers.base import (
+    ControllerPair,
+    Layout,
+    PairContext,
+    SiteContext,
+    SiteController,
+)
+from teleop_sim.core.controllers.registry import register
+from teleop_sim.core.controllers.task_space import SpaceOptions, task_space_pair
+from teleop_sim.core.errors import ConfigError
+
+if TYPE_CHECKING:  # the analysis package imports matplotlib: loaded only when a two-port is built
+    from teleop_sim.core.analysis.twoport import TwoPort
+
+
+class WaveParams(SpaceOptions):
+    """Wave impedance and the slave's local PD (the same values on every joint)."""
+
+    b: float = Field(gt=0, description="wave impedance b (N·s/m, or N·m·s/rad)")
+    K_s: float = Field(ge=0, description="slave PD stiffness on x_sd − x_s (N/m or N·m/rad)")
+    B_s: float = Field(gt=0, description="slave PD damping on ẋ_sd − ẋ_s (N·s/m or N·m·s/rad)")
+    B_m: float = Field(0.0, ge=0, description="master local damping (N·s/m or N·m·s/rad)")
+    drift: Literal["none", "wave_integral"] = Field(
+        "none", description="position drift compensation: 'wave_integral' sends the running "
+        "integrals U, V of the waves and decodes their increments (Niemeyer & Slotine 2004)")
+
+
+def _wave_from_integral(total: np.ndarray, last: np.ndarray, dt: float) -> np.ndarray:
+    """The wave of this tick, (W_k − W_last)/Δt, from the newest received running integral
+    W = Σ w Δt (``drift = "wave_integral"``, Niemeyer & Slotine 2004); ``last`` (the integral
+    decoded before, updated in place) makes a lost or late packet's share arrive with the next."""
+    wave = (total - last) / dt
+    last[:] = total
+    return wave
+
+
+class WaveMaster(SiteController):
+    """Master transform: sends u_m, displays F_m (see module docstring)."""
+
+    def __init__(self, ctx: SiteContext, layout: Layout, peer: Layout, p: WaveParams) -> None:
+        super().__init__(ctx, layout, peer)
+        self.b = p.b
+        self.r = math.sqrt(2.0 * p.b)
+        self.B_m = p.B_m
+        self._v = peer["v"]
+        self._u = layout["u"]
+        self.add_traces("u", "v", "F", "power")
+        self.scalar = self.n == 1
+        self.dt = ctx.dt
+        self.integral = p.drift == "wave_integral"
+        if self.integral:
+            self._V, self._U = peer["V"], layout["U"]
+        self.U = np.zeros(self.n)  # Σ u Δt sent so far
+        self.V_prev = np.zeros(self.n)  # the last received Σ v Δt
+
+    def reset(self) -> None:
+        super().reset()
+        # the slave at rest sends v = 0 until its first packet arrives
+        self.outbox[self._u] = self.r * self.view.qd
+        self.U[:] = 0.0
+        self.V_prev[:] = 0.0
+        if self.integral:
+            self.outbox[self._U] = 0.0
+
+    def step(self, k: int, t: float, inbox: np.ndarray) -> None:
+        tr = self.traces
+        if self.scalar:
+            xd = float(self.view.qd[0])
+            if self.integral:
+                v = float(_wave_from_integral(inbox[self._V], self.V_prev, self.dt)[0])
+            else:
+                v = float(inbox[self._v.start])
+            F = self.b * xd - self.r * v
+            u = self.r * xd - v
+            self.tau[0] = -F - self.B_m * xd
+            self.outbox[self._u.start] = u
+            if self.integral:
+                self.U[0] += u * self.dt
+                self.outbox[self._U.start] = self.U[0]
+            tr["u"][k - self.ctx.k0] = u
+            tr["v"][k - self.ctx.k0] = v
+            tr["F"][k - self.ctx.k0] = F
+            tr["power"][k - self.ctx.k0] = F * xd
+            return
+        xd = self.view.qd
+        if self.integral:
+            v = _wave_from_integral(inbox[self._V], self.V_prev, self.dt)
+        else:
+            v = inbox[self._v]
+        F = self.b * xd - self.r * v
+        u = self.r * xd - v
+        self.tau[:] = -F - self.B_m * xd
+        self.outbox[self._u] = u
+        if self.integral:
+            self.U += u * self.dt
+            self.outbox[self._U] = self.U
+        tr["u"][k - self.ctx.k0] = u
+        tr["v"][k - self.ctx.k0] = v
+        tr["F"][k - self.ctx.k0] = F
+        tr["power"][k - self.ctx.k0] = F * xd
+
+
+class WaveSlave(SiteController):
+    """Slave transform with the PD coupling solved together with the decoded velocity."""
+
+    def __init__(self, ctx: SiteContext, layout: Layout, peer: Layout, p: WaveParams) -> None:
+        super().__init__(ctx, layout, peer)
+        self.b = p.b
+        self.r = math.sqrt(2.0 * p.b)
+        self.K = p.K_s
+        self.B = p.B_s
+        self.den = 1.0 + p.B_s / p.b
+        self.dt = ctx.dt
+        self._u = peer["u"]
+        self._v = layout["v"]
+        self.x_des = np.zeros(self.n)
+        self.add_traces("u", "v", "F", "xd_des", "x_des", "power")
+        self.scalar = self.n == 1
+        self._xs = 0.0
+        self.integral = p.drift == "wave_integral"
+        if self.integral:
+            self._U, self._V = peer["U"], layout["V"]
+        self.V = np.zeros(self.n)  # Σ v Δt sent so far
+        self.U_prev = np.zeros(self.n)  # the last received Σ u Δt
+
+    def reset(self) -> None:
+        super().reset()
+        self.x_des[:] = self.view.q
+        self._xs = float(self.view.q[0])
+        self.outbox[self._v] = 0.0
+        self.V[:] = 0.0
+        self.U_prev[:] = 0.0
+        if self.integral:
+            self.outbox[self._V] = 0.0
+
+    def step(self, k: int, t: float, inbox: np.ndarray) -> None:
+        tr = self.traces
+        if self.scalar:
+            x = float(self.view.q[0])
+            xd = float(self.view.qd[0])
+            if self.integral:
+                u = float(_wave_from_integral(inbox[self._U], self.U_prev, self.dt)[0])
+            else:
+                u = float(inbox[self._u.start])
+            xs = self._xs
+            F = (self.B * (self.r * u / self.b - xd) + self.K * (xs - x)) / self.den
+            w = (self.r * u - F) / self.b
+            v = u - 2.0 * F / self.r
+            self.tau[0] = F
+            self.outbox[self._v.start] = v
+            if self.integral:
+                self.V[0] += v * self.dt
+                self.outbox[self._V.start] = self.V[0]
+            tr["u"][k - self.ctx.k0] = u
+            tr["v"][k - self.ctx.k0] = v
+            tr["F"][k - self.ctx.k0] = F
+            tr["xd_des"][k - self.ctx.k0] = w
+            tr["x_des"][k - self.ctx.k0] = xs
+            tr["power"][k - self.ctx.k0] = F * w
+            self._xs = xs + self.dt * w
+            return
+        x = self.view.q
+        xd = self.view.qd
+        if self.integral:
+            u = _wave_from_integral(inbox[self._U], self.U_prev, self.dt)
+        else:
+            u = inbox[self._u]
+        xs = self.x_des
+        F = (self.B * (self.r * u / self.b - xd) + self.K * (xs - x)) / self.den
+        w = (self.r * u - F) / self.b
+        v = u - 2.0 * F / self.r
+        self.tau[:] = F
+        self.outbox[self._v] = v
+        if self.integral:
+            self.V += v * self.dt
+            self.outbox[self._V] = self.V
+        tr["u"][k - self.ctx.k0] = u
+        tr["v"][k - self.ctx.k0] = v
+        tr["F"][k - self.ctx.k0] = F
+        tr["xd_des"][k - self.ctx.k0] = w
+        tr["x_des"][k - self.ctx.k0] = xs
+        tr["power"][k - self.ctx.k0] = F * w
+        xs += self.dt * w
+
+
+@register("wave_variables", WaveParams)
+def build_wave(params: WaveParams, ctx: PairContext) -> ControllerPair:
+    """Wave variables (Anderson–Spong scattering, Niemeyer–Slotine transform) with impedance b."""
+    if params.space == "task":
+        return task_space_pair(lambda c: _build_joint(params, c), ctx, params.compensation)
+    return _build_joint(params, ctx)
+
+
+def _build_joint(params: WaveParams, ctx: PairContext) -> ControllerPair:
+    if ctx.master.n != ctx.slave.n:
+        raise ConfigError(f"wave_variables needs arms with equal joint counts; master has "
+                          f"{ctx.master.n}, slave {ctx.slave.n}")
+    n = ctx.master.n
+    integral = params.drift == "wave_integral"
+    lm = Layout([("u", n), ("U", n)] if integral else [("u", n)])
+    ls = Layout([("v", n), ("V", n)] if integral else [("v", n)])
+    return ControllerPair(WaveMaster(ctx.master, lm, ls, params),
+                          WaveSlave(ctx.slave, ls, lm, params))
+
+
+# ------------------------------------------------------------------------------------------
+# frequency-domain view
+
+
+@dataclass(frozen=True)
+class Plant:
+    """Mass-damper plants m ẍ + b ẋ of both sides (kg, N·s/m or rotary units)."""
+
+    m_m: float
+    b_m: float
+    m_s: float
+    b_s: float
+
+
+def eliminate(a_ext: np.ndarray, a_int: np.ndarray) -> np.ndarray:
+    """Kernel (N, 2, 4) of the external variables from a linear system in external and internal
+    ones: ``a_ext @ [I1, I2, V1, V2] + a_int @ w = 0`` with a_ext (N, r, 4), a_int (N, r, r − 2).
+
+    The rows combining to zero on the internals are the left null space of a_int (its last two
+    left singular vectors), so the kernel is that null space times a_ext.
+    """
+    u, _, _ = np.linalg.svd(a_int)
+    null = np.conj(np.swapaxes(u[:, :, -2:], 1, 2))
+    return null @ a_ext
+
+
+def two_port(params: WaveParams, plant: Plant, T1: float = 0.0,
+             T2: float = 0.0) -> WaveTwoPort:
+    """Two-port of the wave-variable teleoperator on mass-damper plants, exact delays (s).
+
+    Variables [I1, I2, V1, V2] = [ẋ_m, −ẋ_s, f_h, f_env] (:mod:`teleop_sim.core.analysis.twoport`);
+    internal u_m, v_m, u_s, v_s, F_m, F_s and the decoded velocity W = ẋ_sd, eliminated from::
+
+        V1 = (m_m s + b_m + B_m) I1 + F_m        F_m = b I1 − sqrt(2b) v_m
+        u_m = sqrt(2b) I1 − v_m                  v_m = e^{−sT2} v_s,   u_s = e^{−sT1} u_m
+        F_s = (B_s + K_s/s)(W + I2)              b W = sqrt(2b) u_s − F_s
+        v_s = u_s − sqrt(2/b) F_s                V2 = F_s + (m_s s + b_s) I2
+    """
+    if T1 < 0 or T2 < 0:
+        raise ConfigError(f"delays T1 = {T1}, T2 = {T2} s; expected values >= 0")
+    b, r = params.b, math.sqrt(2.0 * params.b)
+
+    def kernel(s: np.ndarray) -> np.ndarray:
+        n = s.size
+        e1, e2 = np.exp(-s * T1), np.exp(-s * T2)
+        zc = params.B_s + params.K_s / s
+        ext = np.zeros((n, 9, 4), dtype=complex)
+        itl = np.zeros((n, 9, 7), dtype=complex)
+        # internal columns: u_m, v_m, u_s, v_s, F_m, F_s, W
+        ext[:, 0, 2], ext[:, 0, 0] = 1.0, -(plant.m_m * s + plant.b_m + params.B_m)
+        itl[:, 0, 4] = -1.0
+        itl[:, 1, 4], ext[:, 1, 0], itl[:, 1, 1] = 1.0, -b, r
+        itl[:, 2, 0], ext[:, 2, 0], itl[:, 2, 1] = 1.0, -r, 1.0
+        itl[:, 3, 1], itl[:, 3, 3] = 1.0, -e2
+        itl[:, 4, 2], itl[:, 4, 0] = 1.0, -e1
+        itl[:, 5, 5], itl[:, 5, 6], ext[:, 5, 1] = 1.0, -zc, -zc
+        itl[:, 6, 6], itl[:, 6, 2], itl[:, 6, 5] = b, -r, 1.0
+        itl[:, 7, 3], itl[:, 7, 2], itl[:, 7, 5] = 1.0, -1.0, 2.0 / r
+        ext[:, 8, 3], itl[:, 8, 5], ext[:, 8, 1] = 1.0, -1.0, -(plant.m_s * s + plant.b_s)
+        return eliminate(ext, itl)
+
+    values = dict(b=b, K_s=params.K_s, B_s=params.B_s, B_m=params.B_m, m_m=plant.m_m,
+                  b_m=plant.b_m, m_s=plant.m_s, b_s=plant.b_s, T1=T1, T2=T2)
+    return WaveTwoPort(values, kernel, T1, T2)
+
+
+@dataclass(frozen=True, eq=False)
+class WaveTwoPort:
+    """The wave teleoperator's two-port, with the sampling methods of
+    :class:`teleop_sim.core.analysis.model.LinearTeleoperator` (whose ``family`` list has no wave
+    entry, so it is not one)."""
+
+    params: dict
+    kernel_fn: object
+    T1: float
+    T2: float
+    family: str = "wave_variables"
+    label: str = "wave variables"
+
+    def two_port(self, w: np.ndarray) -> TwoPort:
+        """The two-port sampled at ``w`` (rad/s, 1-D, every ω > 0)."""
+        from teleop_sim.core.analysis.twoport import TwoPort
+
+        wg = np.asarray(w, dtype=float)
+        return TwoPort(wg, self.kernel_fn(1j * wg))  # type: ignore[operator]
+
+    def hybrid(self, w: np.ndarray) -> np.ndarray:
+        """H(jω), (N, 2, 2): [f_h, −ẋ_s] = H [ẋ_m, f_env]."""
+        return self.two_port(w).hybrid()
+
+    def impedance(self, w: np.ndarray) -> np.ndarray:
+        """Z(jω), (N, 2, 2): [f_h, f_env] = Z [ẋ_m, −ẋ_s]."""
+        return self.two_port(w).impedance()
+
+    def scattering(self, w: np.ndarray, z0: float = 1.0) -> np.ndarray:
+        """S(jω) with reference impedance z0 (Yokokohji eqs 49-52)."""
+        return self.two_port(w).scattering(z0=z0)
