@@ -16,13 +16,13 @@ import numpy as np
 import pytest
 
 import teleop_sim
-from teleop_sim.channel import build_channel
-from teleop_sim.errors import ScenarioError
-from teleop_sim.evaluate import evaluated
-from teleop_sim.site import SiteSystem, build_site_world
-from teleop_sim.site_merge import merge_sites
-from teleop_sim.site_run import SiteRun
-from teleop_sim.system import System
+from teleop_sim.core.channel import build_channel
+from teleop_sim.core.errors import ScenarioError
+from teleop_sim.engine.evaluate import evaluated
+from teleop_sim.engine.site import SiteSystem, build_site_world
+from teleop_sim.engine.site_merge import merge_sites
+from teleop_sim.engine.site_run import SiteRun
+from teleop_sim.engine.system import System
 
 
 class _LineEnd:
