@@ -92,14 +92,15 @@ def start_local_server(timeout: float) -> tuple[subprocess.Popen, tuple[str, int
 class RemoteSession:
     """One session with a server, from the master's side (see the module doc)."""
 
-    def __init__(self, scenario, address: tuple[str, int], *, timeout: float) -> None:
+    def __init__(self, scenario, *, timeout: float) -> None:
         self.scenario = scenario
-        self.address = address
         self.timeout = timeout
-        self.system = SiteSystem.build(scenario, "master")
-        self.transport: dict[str, Any] = {"remote": f"udp://{address[0]}:{address[1]}"}
+        self.system = SiteSystem.build(scenario, "master")  # a bad scenario fails here, first
+        self.transport: dict[str, Any] = {}
 
-    def connect(self) -> None:
+    def connect(self, address: tuple[str, int]) -> None:
+        self.address = address
+        self.transport["remote"] = f"udp://{address[0]}:{address[1]}"
         try:
             self.conn = socket.create_connection(self.address, timeout=HANDSHAKE_TIMEOUT)
         except OSError as exc:
@@ -206,11 +207,10 @@ def run_remote(scenario, remote: str, *, timeout: float = DEFAULT_TIMEOUT, stop=
     proc = None
     session = None
     try:
+        session = RemoteSession(scenario, timeout=timeout)
         if address is None:
-            SiteSystem.build(scenario, "master")  # a bad scenario fails before the child
             proc, address = start_local_server(timeout)
-        session = RemoteSession(scenario, address, timeout=timeout)
-        session.connect()
+        session.connect(address)
         master, slave, _ = session.run(stop)
         ms = session.system
         res = merge_sites(scenario, master, slave, dt=ms.dt, T1=ms.T1, T2=ms.T2,
