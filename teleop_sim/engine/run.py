@@ -18,7 +18,10 @@ sender's
 5. delayed links: ``forward.send(k, outbox_m)``, ``backward.send(k, outbox_s)`` (so a delay of
    d > 0 seconds is seen ceil(d/Δt) ticks later, at least the next tick).
 6. operator force on the hand (muscle profile/task script − hand damping and stiffness),
-   programmed environment force on the tool, Python-side environment forces.
+   programmed environment force on the tool, Python-side environment forces. With an
+   operator source (live mode: a device, :mod:`teleop_sim.apps.live`) the source's force of
+   tick k is the muscle force τ_op of tick k (its row of ``operator.muscle``) in place of the
+   profiles and task; the hand impedance and the mapping onto the hand are the same.
 7. ``mj_step2`` (acceleration, sensors f_k, integration to q_{k+1}); then substeps − 1 more
    ``mj_step``.
 8. record tick k into the current chunk: (q_k, q̇_k) as read in 1 and τ_k, q̈_k, f_k, tip pose
@@ -79,8 +82,12 @@ class Run:
     :func:`teleop_sim.engine.evaluate.evaluate`). ``run.k`` is the next tick to run.
     """
 
-    def __init__(self, system: System, sink=None, stop=None) -> None:
+    def __init__(self, system: System, sink=None, stop=None,
+                 operator_source: Callable[[int, float], Any] | None = None) -> None:
         self.system = system
+        # live mode: source(k, t) gives tick k's muscle force τ_op (operator space, (dim,)),
+        # read at step 6 after the state of tick k is known; None: the scenario's operator
+        self.operator_source = operator_source
         self.sink = MemorySink() if sink is None else sink
         # a stop request (SIGINT/SIGTERM, :mod:`teleop_sim.engine.interrupt`) ends the run at the
         # next 16-tick check, keeping the ticks done, marked ``interrupted``
@@ -107,7 +114,7 @@ class Run:
         mujoco.mj_forward(world.model, world.data)  # kinematics of the initial state
         system.operator.reset(self.perception.master_x.copy())
         self._push = _hand_force_mapper(system)
-        self._static_hand = _hand_forces_are_static(system)
+        self._static_hand = _hand_forces_are_static(system) and operator_source is None
         m = world.model
         every = max(1, round(1.0 / (sc.output.rerun_geometry_rate * system.dt)))
         self.chunk = Chunk.allocate(m, system.chunk_ticks, system.forward.width,
@@ -196,6 +203,7 @@ class Run:
         limits = [(v.ctrl, lim) for v, lim in ((mv, sc.master.torque_limit),
                                                (sv, sc.slave.torque_limit)) if lim is not None]
         op = system.operator
+        source = self.operator_source
         perception = self.perception
         joint_space = sc.operator.space == "joint"
         vision = perception.slave_x is not None
@@ -251,6 +259,9 @@ class Run:
             if hand_table is not None:
                 hand_force[:] = hand_table[i]
             else:
+                if source is not None:
+                    # live mode: the device's force is this tick's muscle force (engine step 6)
+                    op.muscle[i] = source(k, t)
                 perception.t = t
                 if vision:
                     if joint_space:

@@ -240,16 +240,17 @@ class System:
                    contact_guard=ContactGuard(world, limits))
 
     # ----------------------------------------------------------------------------------------
-    def start(self, sink=None, stop=None) -> Run:
+    def start(self, sink=None, stop=None, operator_source=None) -> Run:
         """A :class:`~teleop_sim.engine.run.Run` at tick 0 (the initial state, fresh seeds).
 
         ``sink`` receives the record chunk by chunk (default: kept in memory; an
         :class:`~teleop_sim.engine.store.H5Sink` writes it to a file while the run goes). Only one
         Run of a System is live at a time: starting another resets the shared world.
         ``stop`` (a :class:`~teleop_sim.engine.interrupt.StopFlag`) ends the run at the next 16-tick
-        check once ``stop.requested``.
+        check once ``stop.requested``. ``operator_source(k, t)`` (live mode) gives tick k's
+        muscle force in place of the scenario's profiles and task (engine step 6).
         """
-        return Run(self, sink, stop)
+        return Run(self, sink, stop, operator_source)
 
     def run(self, progress: ProgressCallback | None = None, stop=None, sink=None) -> Result:
         """Run the scenario's duration (or until divergence or ``stop.requested``) and return
