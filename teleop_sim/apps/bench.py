@@ -47,7 +47,9 @@ JSON (``teleop-sim bench --json``), one object:
 - ``budgets``: {name: {``description``, ``value``, ``limit``, ``pass`` (bool, null if not
   measurable), ``case``}} for ``pd_2dof_peg_vs_floor`` (≤ 3), ``impedance_2dof_vs_floor``
   (≤ 5), ``delay_10s_vs_1ms`` (ratio of the two runs' ratios to their floors, ≤ 1.10),
-  ``recording_overhead`` (worst case, ≤ 1.30), ``cli_run_vs_loop`` (≤ 1.25).
+  ``recording_overhead`` (worst case, ≤ 1.30), ``cli_run_vs_loop`` (≤ 1.25), ``startup_s``
+  (``teleop-sim validate`` of the case's scenario in a fresh process, ≤ 0.6 s: an absolute
+  time, so it says as much about the machine as about the code).
 - ``all_pass``: every measurable budget passed (null if none was measurable).
 
 Budgets are reported, never asserted: this is a benchmark, not a test.
@@ -133,6 +135,8 @@ BUDGETS: tuple[Budget, ...] = (
     Budget("recording_overhead", "Rerun recording adds at most 30% (worst case)", 1.30),
     Budget("cli_run_vs_loop", "whole `teleop-sim run` minus start-up within 1.25x its loop",
            1.25, "pd_2dof_peg"),
+    Budget("startup_s", "start-up (`teleop-sim validate` of the scenario) within 0.6 s", 0.6,
+           "pd_2dof_peg"),
 )
 
 
@@ -401,9 +405,10 @@ def _budgets(cases: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
     out: dict[str, dict[str, Any]] = {}
     for b in BUDGETS:
         value, case = None, b.case
-        if b.name == "cli_run_vs_loop":
+        if b.name in ("cli_run_vs_loop", "startup_s"):
             c = ok(b.case)
-            value = c["cli"]["ratio"] if c and c.get("cli") else None
+            key = "ratio" if b.name == "cli_run_vs_loop" else "startup_s"
+            value = c["cli"][key] if c and c.get("cli") else None
         elif b.case is not None:
             c = ok(b.case)
             value = c["ratio_to_floor"] if c else None

@@ -1,8 +1,7 @@
 """``teleop-sim bench [--json] [--quick]``: loop cost against the bare MuJoCo floor.
 
 See :mod:`teleop_sim.apps.bench` for what is measured and the JSON keys. Always exits 0 when it
-could
-measure (an OVER budget is information, not a failure); 2 for bad options.
+could measure (an OVER budget is information, not a failure); 2 for bad options.
 """
 
 from __future__ import annotations
@@ -16,8 +15,6 @@ NAME = "bench"
 
 
 def add_parser(sub: Any) -> None:
-    from teleop_sim.apps.bench import CASES
-
     p = sub.add_parser(NAME, help="benchmark the loop against bare MuJoCo stepping",
                        description="Side-by-side timing of the loop, the bare MuJoCo floor, "
                                    "Rerun recording and long delays; budget lines PASS/OVER.")
@@ -28,7 +25,8 @@ def add_parser(sub: Any) -> None:
                    help="simulated seconds per run (default: each scenario's, at most 20 s)")
     p.add_argument("--repeat", type=int, default=None, help="repetitions, best of (default 5)")
     p.add_argument("--case", dest="cases", action="append", default=None,
-                   choices=[c.name for c in CASES], help="only this case (repeatable)")
+                   metavar="CASE", help="only this case (repeatable; an unknown name lists "
+                                        "the cases)")
     p.add_argument("--profile", action="store_true",
                    help="also cProfile one run per case and list the top functions")
 
