@@ -137,3 +137,22 @@ def test_metrics_json_and_trajectory_contents(tmp_path) -> None:
     resolved = (out / "scenario.toml").read_text()
     assert "K = 20" in resolved  # the override is in the resolved scenario
     np.testing.assert_allclose(traj["channel.fwd_delay"], 0.05)
+
+
+def test_an_expectation_past_the_end_of_the_run_fails_with_the_reason(tmp_path) -> None:
+    # BASE_1DOF runs 1 s: a sample at 1.01 s or a window ending at 3 s is not in the record, so it
+    # must fail and say why (it used to read the last sample); an open-ended window is fine
+    data = scenario_dict(expect={"slave.q[0] @ 1.01": {"gt": -1e9},
+                                 "max(slave.q[0]) @ 0.5:3": {"gt": -1e9},
+                                 "max(slave.q[0]) @ 0.5:": {"gt": -1e9},
+                                 "slave.q[0] @ 1.0": {"gt": -1e9}})
+    code = main(["run", str(_write(tmp_path, data)), "--out", str(tmp_path / "o"), "--quiet"])
+    assert code == 1
+    summary = json.loads((tmp_path / "o" / "test_1dof" / "metrics.json").read_text())
+    by_q = {e["quantity"]: e for e in summary["expectations"]}
+    for past in ("slave.q[0] @ 1.01", "max(slave.q[0]) @ 0.5:3"):
+        assert by_q[past]["passed"] is False and by_q[past]["value"] is None
+        assert "past the end of the recorded run" in by_q[past]["error"]
+    assert by_q["max(slave.q[0]) @ 0.5:"]["passed"] is True
+    # the record's last row is at 1 s − Δt; "@ 1.0" is the end of the 1 s run, still in it
+    assert by_q["slave.q[0] @ 1.0"]["passed"] is True

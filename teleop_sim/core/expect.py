@@ -146,6 +146,7 @@ def quantity_value(q: Quantity, result: Any) -> float:
         raise KeyError(f"signal '{q.signal}' has one column; index {q.index} is out of range")
     if t.size == 0:
         return math.nan
+    _check_within_run(q, t)
     if q.window:
         lo = -math.inf if q.t0 is None else q.t0
         hi = math.inf if q.t1 is None else q.t1
@@ -161,6 +162,19 @@ def quantity_value(q: Quantity, result: Any) -> float:
         "max": np.max, "maxabs": lambda v: np.max(np.abs(v)), "ptp": np.ptp,
         "rms": lambda v: np.sqrt(np.mean(v**2)), "std": np.std,
     }[func](x))
+
+
+def _check_within_run(q: Quantity, t: np.ndarray) -> None:
+    """A sample time or an explicit window end past the recorded run (a shortened, interrupted
+    or diverged run) is an error, not the nearest sample or a part of the window. The record's
+    rows are the starts of ticks 0 … N−1, so a run of duration D = N·Δt ends one tick after its
+    last row: ``@ D`` is the end of the run (its last row), anything later is not recorded."""
+    dt = float(t[1] - t[0]) if t.size > 1 else 0.0
+    end = float(t[-1]) + dt
+    last = q.t1 if q.window else q.t0
+    if last is not None and last > end + 1e-9:
+        raise KeyError(f"'{q.text}': t = {last:g} s is past the end of the recorded run "
+                       f"(it ends at t = {end:g} s)")
 
 
 def _check(value: float, check: dict) -> bool:
