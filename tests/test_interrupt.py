@@ -145,3 +145,40 @@ def test_closed_stdout_is_not_a_traceback() -> None:
                           capture_output=True, text=True, timeout=120)
     assert proc.stderr == ""
     assert proc.returncode == 141  # documented: 128 + SIGPIPE, as a killed process reports
+
+
+def _children(pid: int) -> list[int]:
+    """PIDs whose parent is ``pid`` (from /proc)."""
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc to see workers")
+def test_sigterm_ends_a_sweep_with_its_finished_points_written(tmp_path) -> None:
+    out = tmp_path / "out"
+    proc = _cli("sweep", "imaida_sim_case2", "--grid", "controller.K=1:200:200", "--set",
+                "scenario.duration=0.5", "--jobs", "2", "--out", str(out), "--quiet")
+    deadline = time.monotonic() + 60
+    workers: list[int] = []
+    while time.monotonic() < deadline and len(workers) < 2 and proc.poll() is None:
+        workers = _children(proc.pid)  # the pool's two workers are up: points are running
+        time.sleep(0.2)
+    time.sleep(3.0)  # some points finished (each is well under a second of wall time)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    assert "interrupted by SIGTERM" in err
+    summary = json.loads((out / "imaida_sim_case2_sweep" / "results.json").read_text())
+    assert summary["interrupted"] is True
+    assert 0 < summary["counts"]["done"] < 200
+    time.sleep(0.5)
+    alive = [w for w in workers if Path(f"/proc/{w}").exists()
+             and Path(f"/proc/{w}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"]
+    assert alive == []  # the pool's workers ended with the sweep

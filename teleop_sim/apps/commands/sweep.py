@@ -5,15 +5,20 @@ metric, status, verdict, wall time), and for a 2-D grid heatmap.png (``--metric 
 the stability verdict; with Imaida's (24) boundary for a D1–D2 sweep of a symmetric 1-DOF PD).
 
 Exit codes: 0 every point ran (diverged points are results, not failures); 2 bad input, or some
-points failed with an error (their messages are in the table and the summary); 130 interrupted
-(the finished points are written).
+points failed with an error (their messages are in the table and the summary); 130 / 143
+interrupted by SIGINT / SIGTERM (the finished points are written).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from types import FrameType
 from typing import Any
 
 NAME = "sweep"
@@ -59,10 +64,11 @@ def run(args: argparse.Namespace) -> int:
     show = not args.quiet and sys.stderr.isatty()
     bar = _Bar(base.name, _n_points(axes)) if show else None
     try:
-        result = run_sweep(args.scenario, axes, fixed=args.overrides, jobs=args.jobs,
-                           dask=args.dask, growth_threshold=args.growth_threshold,
-                           verdict=changes,
-                           on_row=bar.update if bar else None)
+        with _sigterm_as_interrupt() as terminated:
+            result = run_sweep(args.scenario, axes, fixed=args.overrides, jobs=args.jobs,
+                               dask=args.dask, growth_threshold=args.growth_threshold,
+                               verdict=changes,
+                               on_row=bar.update if bar else None)
     finally:
         if bar is not None:
             bar.close()
@@ -88,10 +94,40 @@ def run(args: argparse.Namespace) -> int:
     if plot_error:
         print(f"teleop-sim: error: {plot_error}", file=sys.stderr)
     if result.interrupted:
-        print(f"teleop-sim: interrupted: {counts['done']} of {counts['points']} points "
+        by = "SIGTERM" if terminated else "SIGINT"
+        print(f"teleop-sim: interrupted by {by}: {counts['done']} of {counts['points']} points "
               f"finished; partial results written to {out_dir}", file=sys.stderr)
-        return 130
+        return 128 + (signal.SIGTERM if terminated else signal.SIGINT)
     return 2 if counts["error"] or plot_error else 0
+
+
+@contextmanager
+def _sigterm_as_interrupt() -> Iterator[list[int]]:
+    """Within the block, SIGTERM to this process ends the sweep as Ctrl-C does (the finished
+    points are kept and written); the list it yields gets the signal number when it came.
+
+    The sweep already stops cleanly on ``KeyboardInterrupt`` (its backends cancel what is
+    queued and end their own workers), so SIGTERM raises that. Forked pool workers inherit the
+    handler: in them it restores the default and re-raises, so a worker still dies as the pool
+    expects when terminated.
+    """
+    parent = os.getpid()
+    got: list[int] = []
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        if os.getpid() != parent:
+            signal.signal(signum, signal.SIG_DFL)
+            signal.raise_signal(signum)
+            return
+        if not got:
+            got.append(signum)
+            raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield got
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _n_points(axes: list[Any]) -> int:
