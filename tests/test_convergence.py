@@ -1,12 +1,11 @@
 """Zero-delay scenarios converge: each at its own Δt within 3 % of the same scenario at Δt/20.
 
-Every shipped scenario with zero-delay links (both lines a constant 0 s: the same-sample
-exchange of :mod:`teleop_sim.core.channel.exchange`), and the same with its environment's mass,
-damping and
-stiffness ×100 where it has such an environment, is run twice: as shipped (control period Δt,
-its physics substeps) and with the control period and the physics step both divided by 20
-(same substeps). The two runs are compared in the scenario's own asserted quantities (its
-``[expect]`` table), evaluated on both runs by :func:`teleop_sim.core.expect.quantity_value`.
+Every shipped scenario with zero-delay links (both lines a constant 0 s: the same-sample exchange of
+:mod:`teleop_sim.core.channel.exchange`), and the same with its environment's mass, damping and
+stiffness ×100 where it has such an environment, is run twice: as shipped (control period Δt, its
+physics substeps) and with the control period and the physics step both divided by 20 (same
+substeps). The two runs are compared in the scenario's own asserted quantities (its ``[expect]``
+table), evaluated on both runs by :func:`teleop_sim.core.expect.quantity_value`.
 
 Tolerance, 3 % (the issue's figure), of:
 

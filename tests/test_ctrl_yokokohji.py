@@ -12,9 +12,8 @@ Two kinds of closed loop are used:
   *simultaneously* for (ẍ_m, ẍ_s, f_m, f_s, τ_m, τ_s) (the controller uses the same-step
   accelerations and forces). The law comes from the family's own :class:`GainSet`.
 - the runtime (``teleop_sim.engine.system.run``): each side uses its acceleration and force of the
-  previous physics step, and the zero-delay channel exchanges both sides' tick-k measurements
-  before either computes (same-sample exchange, :mod:`teleop_sim.core.channel.exchange`), as a
-  sampled
+  previous physics step, and the zero-delay channel exchanges both sides' tick-k measurements before
+  either computes (same-sample exchange, :mod:`teleop_sim.core.channel.exchange`), as a sampled
   implementation must.
 """
 

@@ -1,8 +1,7 @@
 """Compare finished runs: overlay figures and one metrics table (``teleop-sim compare``).
 
 Runs are read only through :func:`teleop_sim.engine.run_dir.read_run_dir`. Each run gets a label
-from
-its scenario (``[scenario] name``; a folder name is appended when two runs share a name) and a
+from its scenario (``[scenario] name``; a folder name is appended when two runs share a name) and a
 colour; master signals are solid, slave signals dashed.
 
 Figures (PNG, :data:`SIZES` inches at :data:`teleop_sim.apps.plotting.DPI`):

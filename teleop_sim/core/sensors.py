@@ -239,9 +239,8 @@ class SensedSide(SiteController):
         self.inner.reset()
 
     def measure(self, k: int, t: float) -> None:
-        """Zero-delay links (:mod:`teleop_sim.core.channel.exchange`): the sensors are read once
-        per tick,
-        here, and the family's measurements go out before either side steps."""
+        """Zero-delay links (:mod:`teleop_sim.core.channel.exchange`): the sensors are read once per
+        tick, here, and the family's measurements go out before either side steps."""
         self.sview.update()
         self._updated = k
         self.inner.measure(k, t)

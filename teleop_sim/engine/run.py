@@ -8,8 +8,8 @@ Step order of tick k (MuJoCo's Euler ``mj_step`` split into ``mj_step1`` / ``mj_
 
 1. ``mj_step1``: kinematics and velocity-dependent terms of the state (q_k, q̇_k).
 2. zero-delay links only (same-sample exchange, :mod:`teleop_sim.core.channel.exchange`): the
-sender's
-   ``measure(k, t)`` writes its tick-k measurements into its outbox and the link sends it now.
+   sender's ``measure(k, t)`` writes its tick-k measurements into its outbox and the link sends
+   it now.
 3. ``forward.receive(k)``, ``backward.receive(k)``: newest packets arrived by t_k (on a
    zero-delay link: the packet of step 2).
 4. master controller, then slave controller: each reads its own arm (q_k, q̇_k, tip pose, and the
@@ -222,8 +222,7 @@ class Run:
             # 1. state of tick k
             step1(m, d)
             # 2. zero-delay links (same-sample exchange, teleop_sim.core.channel.exchange): the
-            # sender's
-            # tick-k measurements go out before either controller computes
+            # sender's tick-k measurements go out before either controller computes
             if fwd_now:
                 master.measure(k, t)
                 fwd.send(k, master.outbox)

@@ -202,10 +202,9 @@ class System:
         pair.master.reset()
         pair.slave.reset()
         dim = world.master.n if scenario.operator.space == "joint" else 2
-        # (no memory check: nothing here or in a Run grows with the duration — the record is
-        # streamed in chunks and the links keep no history; the CLI still checks the disk)
-        # the links compute their schedules as they go (O(1) per tick, any length); n_ticks
-        # only checks that a trace covers the scenario's duration
+        # nothing built here grows with the duration (the record streams in chunks, the links
+        # compute their schedules as they go); only the delay ring grows with the delay bound,
+        # checked above. n_ticks only checks that a trace covers the scenario's duration
         stage[0] = "channel"
         channel = build_channel(
             scenario.channel, dt=dt, n_ticks=n_ticks,
@@ -213,9 +212,8 @@ class System:
             forward_initial=pair.master.outbox.copy(), backward_initial=pair.slave.outbox.copy(),
             seed=meta.seed, base_dir=scenario.base_dir,
         )
-        # zero-delay lines exchange the same sample (teleop_sim.core.channel.exchange): measure,
-        # send, then
-        # receive within the tick
+        # zero-delay lines exchange the same sample (core/channel/exchange.py): measure, send,
+        # then receive within the tick
         channel = with_same_tick_links(channel)
         forward, backward = channel.forward, channel.backward
         stage[0] = "operator"

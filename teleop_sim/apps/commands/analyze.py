@@ -1,8 +1,7 @@
 """``teleop-sim analyze SCENARIO``: frequency-domain verdicts of a scenario's linear model.
 
 Prints the verdicts and margins (:func:`teleop_sim.core.analysis.format_report`), with ``--json``
-one
-JSON object (keys in the README's "Analysis" section; keys that do not apply are omitted), and
+one JSON object (keys in the README's "Analysis" section; keys that do not apply are omitted), and
 with ``--out DIR`` writes the family's figures there. Families with a linear model: ``pd``,
 ``impedance_loopback``, ``four_channel``, ``yokokohji`` on 1-DOF rigs.
 """

@@ -1,10 +1,9 @@
 """Delay profiles of one channel line: the pydantic schemas of ``[channel] forward/backward``.
 
 Each time-based profile is evaluated by a stream of :mod:`teleop_sim.core.channel.delays` at the
-send
-times (``timing = "packet"``) or the receive times (``timing = "theory"``) of the ticks, a block
-at a time. ``buffered`` is the exception: its delay is a property of the sender's buffer, not of
-time (:func:`teleop_sim.core.channel.schedule.buffered_block`, packet timing only).
+send times (``timing = "packet"``) or the receive times (``timing = "theory"``) of the ticks, a
+block at a time. ``buffered`` is the exception: its delay is a property of the sender's buffer, not
+of time (:func:`teleop_sim.core.channel.schedule.buffered_block`, packet timing only).
 """
 
 from __future__ import annotations

@@ -11,11 +11,10 @@ signal.
 Per control tick k (t = k·dt) the loop calls ``master.step(k, t, inbox_from_slave)`` and
 ``slave.step(k, t, inbox_from_master)`` (on a zero-delay link preceded by the sender's
 ``measure(k, t)``, whose outbox is exchanged before either side steps:
-:mod:`teleop_sim.core.channel.exchange`); each writes its joint torques into ``self.tau`` (n,) and
-the signals
-it sends into ``self.outbox``. Before the first tick the loop calls ``reset()``, which must fill
-``outbox`` with the initial values (the other side holds them until the first packet arrives: the
-theory's x(t) = x(0) for t < 0).
+:mod:`teleop_sim.core.channel.exchange`);
+each writes its joint torques into ``self.tau`` (n,) and the signals it sends into ``self.outbox``.
+Before the first tick the loop calls ``reset()``, which must fill ``outbox`` with the initial values
+(the other side holds them until the first packet arrives: the theory's x(t) = x(0) for t < 0).
 """
 
 from __future__ import annotations
@@ -152,10 +151,9 @@ class SiteController:
 
         On a zero-delay link the loop calls it and sends the outbox *before* either side's
         :meth:`step` (same-sample exchange, :mod:`teleop_sim.core.channel.exchange`): a family
-        writes its
-        measured signals here (q_k, q̇_k, the force sensor's reading, accelerations) and leaves
-        the signals it computes from its inbox at their tick k−1 values. :meth:`step` must not
-        depend on the loop having called it (on delayed links the loop does not). The default
+        writes its measured signals here (q_k, q̇_k, the force sensor's reading, accelerations) and
+        leaves the signals it computes from its inbox at their tick k−1 values. :meth:`step` must
+        not depend on the loop having called it (on delayed links the loop does not). The default
         writes nothing: the packet is then the tick k−1 outbox, as on a delayed link.
         """
 
