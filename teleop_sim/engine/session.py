@@ -12,8 +12,10 @@ once the handshake is done (:mod:`teleop_sim.engine.session_client`,
   in-process run);
 - the **start**: both sides agreed on tick 0's instant (the client's clock, and the server's
   through the measured clock offset); each sleeps until it, starts its pacer
-  (:class:`teleop_sim.engine.pacing.Pacer`: absolute deadlines t0 + k·Δt) and steps its
-  :class:`~teleop_sim.engine.site_run.SiteRun`;
+  (:class:`teleop_sim.engine.pacing.Pacer`: absolute deadlines t0 + k·Δt) with t0 that
+  instant — a process descheduled past it catches up like after any stall, instead of running
+  the whole session late (which would age every packet the peer receives by the slip) — and
+  steps its :class:`~teleop_sim.engine.site_run.SiteRun`;
 - the **watchdog**, at every 16-tick check: no accepted packet for ``timeout`` seconds, a
   closed control connection, or the peer's ``stopped`` message ends the run at that tick.
   The site then stops safely (its motor commands zeroed, the last packet held) and returns
@@ -91,23 +93,6 @@ def sleep_until(t: float) -> None:
             time.sleep(left - 0.002)
 
 
-class _AlignedPacer:
-    """The pacer's ticks on the session's grid: the pacer counts from when ``start()`` was
-    called, which a descheduled process may reach a few ms after the agreed start; tick k then
-    waits for the pacer's tick k − ⌊slip/Δt⌋, so this side's tick k runs less than one tick
-    after start + k·Δt instead of the whole slip late for the whole run (which shifts every
-    packet the peer receives by the slip)."""
-
-    def __init__(self, pacer, slip_ticks: float) -> None:
-        self.pacer = pacer
-        self.shift = max(0, int(slip_ticks))
-        self.slip_ticks = slip_ticks
-
-    def wait(self, k: int) -> None:
-        if k >= self.shift:
-            self.pacer.wait(k - self.shift)
-
-
 @dataclass
 class SiteOutcome:
     """What :func:`run_site` returns: the site's part, its links and pacer, the fault if any."""
@@ -152,9 +137,10 @@ def run_site(system: SiteSystem, receiver: UdpReceiver, sender: UdpSender, *,
     pacer = make_pacer(system.dt)
     sleep_until(start)
     pacer.start()
+    slip = pacer.t0 - start  # a descheduled process reaches the start late ...
+    pacer.t0 = start  # ... and still keeps the session's grid: tick k due at start + k·Δt
     receiver.last_valid = clock()  # the watchdog counts from tick 0
-    grid = _AlignedPacer(pacer, (clock() - start) / system.dt)
-    run = SiteRun(system, inbound=receiver, outbound=sender, pacer=grid, stop=stop, poll=poll)
+    run = SiteRun(system, inbound=receiver, outbound=sender, pacer=pacer, stop=stop, poll=poll)
     run.advance(system.n_ticks)
     if run.ended:
         run.halt()
@@ -163,6 +149,6 @@ def run_site(system: SiteSystem, receiver: UdpReceiver, sender: UdpSender, *,
     while receiver.drain():
         pass
     part = run.finish()
-    timing = {**pacer.timing(), "start_slip_s": grid.slip_ticks * system.dt}
+    timing = {**pacer.timing(), "start_slip_s": slip}
     return SiteOutcome(part=part, receiver=receiver, sender=sender, timing=timing,
                        fault=fault[0] if fault else "")
