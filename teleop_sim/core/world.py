@@ -259,6 +259,8 @@ def _add_record_sensors(spec: mujoco.MjSpec, sensor_sites: list[str]) -> None:
         spec.add_sensor(name=f"rec/tau/{act.name}", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
                         objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=act.name)
     for side in ("master/", "slave/"):
+        if spec.site(side + "tip") is None:
+            continue  # a site compiled alone (teleop_sim.engine.site): its own arm only
         spec.add_sensor(name=f"rec/tip/{side}", type=mujoco.mjtSensor.mjSENS_FRAMEPOS,
                         objtype=mujoco.mjtObj.mjOBJ_SITE, objname=side + "tip")
     for site in sensor_sites:
