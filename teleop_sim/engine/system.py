@@ -202,10 +202,9 @@ class System:
         pair.master.reset()
         pair.slave.reset()
         dim = world.master.n if scenario.operator.space == "joint" else 2
-        # (no memory check: nothing here or in a Run grows with the duration — the record is
-        # streamed in chunks and the links keep no history; the CLI still checks the disk)
-        # the links compute their schedules as they go (O(1) per tick, any length); n_ticks
-        # only checks that a trace covers the scenario's duration
+        # nothing built here grows with the duration (the record streams in chunks, the links
+        # compute their schedules as they go); only the delay ring grows with the delay bound,
+        # checked above. n_ticks only checks that a trace covers the scenario's duration
         stage[0] = "channel"
         channel = build_channel(
             scenario.channel, dt=dt, n_ticks=n_ticks,
@@ -213,9 +212,8 @@ class System:
             forward_initial=pair.master.outbox.copy(), backward_initial=pair.slave.outbox.copy(),
             seed=meta.seed, base_dir=scenario.base_dir,
         )
-        # zero-delay lines exchange the same sample (teleop_sim.core.channel.exchange): measure,
-        # send, then
-        # receive within the tick
+        # zero-delay lines exchange the same sample (core/channel/exchange.py): measure, send,
+        # then receive within the tick
         channel = with_same_tick_links(channel)
         forward, backward = channel.forward, channel.backward
         stage[0] = "operator"
@@ -240,16 +238,17 @@ class System:
                    contact_guard=ContactGuard(world, limits))
 
     # ----------------------------------------------------------------------------------------
-    def start(self, sink=None, stop=None) -> Run:
+    def start(self, sink=None, stop=None, operator_source=None) -> Run:
         """A :class:`~teleop_sim.engine.run.Run` at tick 0 (the initial state, fresh seeds).
 
         ``sink`` receives the record chunk by chunk (default: kept in memory; an
         :class:`~teleop_sim.engine.store.H5Sink` writes it to a file while the run goes). Only one
         Run of a System is live at a time: starting another resets the shared world.
         ``stop`` (a :class:`~teleop_sim.engine.interrupt.StopFlag`) ends the run at the next 16-tick
-        check once ``stop.requested``.
+        check once ``stop.requested``. ``operator_source(k, t)`` (live mode) gives tick k's
+        muscle force in place of the scenario's profiles and task (engine step 6).
         """
-        return Run(self, sink, stop)
+        return Run(self, sink, stop, operator_source)
 
     def run(self, progress: ProgressCallback | None = None, stop=None, sink=None) -> Result:
         """Run the scenario's duration (or until divergence or ``stop.requested``) and return
