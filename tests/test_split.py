@@ -250,8 +250,9 @@ def test_random_bytes_change_only_the_rejected_count(tmp_path):
 
 
 def test_killing_the_server_ends_the_master_cleanly_with_its_data(tmp_path):
-    """SIGKILL to the server 2 s into a 20 s run (by the wall clock): the master's watchdog (0.5 s) or the closed
-    control connection ends its run, it writes what it recorded and exits 4."""
+    """SIGKILL to the server 2 s into a 20 s run (by the wall clock): the master's watchdog
+    (0.5 s) or the closed control connection ends its run, it writes what it recorded and
+    exits 4."""
     server, port = start_server()
     out = tmp_path / "out"
     master = subprocess.Popen(cli("run", "imaida_sim_case2", "--set", "scenario.duration=20",
@@ -275,6 +276,30 @@ def test_killing_the_server_ends_the_master_cleanly_with_its_data(tmp_path):
     n = got["t"].shape[0]
     assert 500 < n < 20000 - 1000  # the ticks before the kill, not the whole run
     assert got["master.q"].shape == (n, 1) and "slave.q" not in got.arrays
+
+
+def test_killing_the_master_ends_the_server_cleanly_with_its_data(tmp_path):
+    """SIGKILL to the master 2 s into a 20 s run: the server (``--once --out``, watchdog
+    0.5 s) stops its slave safely, writes the slave's part and exits 4."""
+    server, port = start_server("--out", str(tmp_path / "slave_out"), "--timeout", "0.5")
+    master = subprocess.Popen(cli("run", "imaida_sim_case2", "--set", "scenario.duration=20",
+                                  "--remote", f"udp://127.0.0.1:{port}",
+                                  "--out", str(tmp_path / "out"), "--quiet"),
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wait_for_session(server)
+    time.sleep(2.3)
+    master.kill()
+    master.wait(timeout=10)
+    _, err = server.communicate(timeout=60)
+    assert server.returncode == FAULT_EXIT, err
+    assert "stopped safely" in err and "Traceback" not in err
+    folder = tmp_path / "slave_out" / "imaida_sim_case2-slave"
+    summary = json.loads((folder / "metrics.json").read_text())
+    assert summary["transport"]["fault"] and summary["site"] == "slave"
+    got = teleop_sim.load_run(folder)
+    n = got["t"].shape[0]
+    assert 500 < n < 20000 - 1000
+    assert got["slave.q"].shape == (n, 1) and "master.q" not in got.arrays
 
 
 def test_a_bad_scenario_or_address_is_refused_with_exit_2(tmp_path):
