@@ -40,9 +40,9 @@ from teleop_sim.controllers.yokokohji import (
     SymmetricPositionServo,
     YokokohjiParams,
     _YokokohjiSide,
-    intervening_gains,
     two_port,
 )
+from teleop_sim.analysis.yokokohji import intervening_gains
 from teleop_sim.errors import TeleopSimError
 from teleop_sim.loop import run
 from teleop_sim.scenario import scenario_from_dict
@@ -393,17 +393,31 @@ def test_two_port_dc_admittance_matches_simulation() -> None:
     assert 1.0 / v_end == pytest.approx(h11.real, rel=1e-4)
 
 
-def test_own_kernel_equals_the_analysis_builder() -> None:
-    """The filter-capable kernel of this module, with no filter, is the analysis package's (14)
-    for an arbitrary gain set with T1 ≠ T2 (1e-12: the same algebra, rounding only)."""
-    from teleop_sim.controllers.yokokohji import kernel
-
+def test_filtered_two_port_low_passes_only_the_acceleration_terms() -> None:
+    """With ``acceleration = filtered`` the two-port's kernel is (14) with every K'' s replaced
+    by K'' s ω_c/(s + ω_c), written out here from (12)-(14) for an arbitrary gain set with
+    T1 ≠ T2 (1e-12: the same algebra, rounding only)."""
     rng = np.random.default_rng(7)
     gains = GainSet(*rng.normal(size=16))
+    g = gains.as_dict()
+    fc, T1, T2 = 19.8, 0.03, 0.07
     s = 1j * np.geomspace(0.01, 1e3, 40)
-    ours = kernel(gains, PLANT, 0.03, 0.07)(s)
-    lt = two_port({"scheme": {"kind": "general", **gains.as_dict()}}, PLANT, 0.03, 0.07)
-    np.testing.assert_allclose(ours, lt.kernel_fn(s), rtol=1e-12, atol=1e-12)
+    lt = two_port({"scheme": {"kind": "general", **g}, "acceleration": {"kind": "filtered",
+                                                                       "cutoff": fc}},
+                  PLANT, T1, T2)
+    F = 2 * np.pi * fc / (s + 2 * np.pi * fc)
+
+    def poly(b):
+        return g[f"Ka_{b}"] * s * F + g[f"Kv_{b}"] + g[f"K_{b}"] / s
+
+    e1, e2 = np.exp(-s * T1), np.exp(-s * T2)
+    zm, zs = PLANT.m_m * s + PLANT.b_m, PLANT.m_s * s + PLANT.b_s
+    want = np.zeros((s.size, 2, 4), complex)
+    want[:, 0] = np.stack([zm - poly("mpm"), -poly("mps") * e2, -(1 + g["K_mfm"]) + 0 * s,
+                           g["K_mfs"] * e2], 1)
+    want[:, 1] = np.stack([-poly("spm") * e1, -(zs + poly("sps")), -g["K_sfm"] * e1,
+                           1 + g["K_sfs"] + 0 * s], 1)
+    np.testing.assert_allclose(lt.kernel_fn(s), want, rtol=1e-12, atol=1e-12)
 
 
 def test_two_port_of_ideal_coupling_is_identity_chain() -> None:
@@ -441,7 +455,8 @@ def test_pair_two_port_uses_the_runs_plant() -> None:
                                                                duration=0.01)))
     pair = sim.controllers
     assert pair.plant == pytest.approx(PLANT)
-    assert pair.gains == intervening_gains(PLANT, k1=8.0, k2=70.0)
+    assert pair.gains == GainSet(**intervening_gains(m_m=6.0, b_m=0.1, m_s=6.0, b_s=0.1,
+                                                     k1=8.0, k2=70.0))
     w = np.array([0.5, 5.0, 50.0])
     np.testing.assert_allclose(pair.two_port().two_port(w).kernel,
                                two_port({"scheme": {"kind": "ideal_coupling"}},

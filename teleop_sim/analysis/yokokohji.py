@@ -21,6 +21,13 @@ which is exactly the two-port's kernel. The paper's closed forms N11, N12, N21, 
 (14) gives ``N12 = S_m (Z_s + R_s) − (1 + S_s) R_m`` (consistent with det N = D_Y D_Z, which
 (19) and (20) need). Optional delays T1 (m → s), T2 (s → m) multiply every gain acting on the
 other side's signals (R_m, S_m by e^{−sT2}; P_s, Q_s by e^{−sT1}); the paper assumes none.
+
+This module is the one place the paper's gain formulas are written: the conventional schemes
+of Sec. IV-B (:func:`conventional_gains`), the expansion of (70)-(71) into the 16 gains
+(:func:`intervening_gains`, (65)-(66) when m̂ = b̂ = ĉ = λ = 0) and Sec. VII-C's κ form
+(:func:`experiment_gains`). The ``yokokohji`` controller family
+(:mod:`teleop_sim.controllers.yokokohji`) runs the gains these return, and its two-port is
+:func:`yokokohji` of the same gains, so simulation and analysis read one formula.
 """
 
 from __future__ import annotations
@@ -40,19 +47,96 @@ GAIN_NAMES: tuple[str, ...] = tuple(
 ) + tuple(f"K_{f}" for f in _FORCES)
 PRESETS: tuple[str, ...] = (
     "position_servo", "force_reflection", "force_reflecting_servo",
-    "ideal_coupling", "intervening_impedance",
+    "ideal_coupling", "intervening_impedance", "experiment",
 )
+CONVENTIONAL: tuple[str, ...] = ("position_servo", "force_reflection", "force_reflecting_servo")
+
+
+def conventional_gains(name: str, *, K: float = 400.0, B: float = 50.0, K_mfm: float = 2.5,
+                       K_mfs: float | None = None, relative: bool = False) -> dict[str, float]:
+    """The gains of a conventional scheme of Sec. IV-B (the others are 0).
+
+    ``position_servo``: K_mpm = K_mps = −K, K'_mpm = −B, K_spm = K_sps = K, K'_sps = B, i.e.
+    τ_m = K(x_s − x_m) − B ẋ_m, τ_s = K(x_m − x_s) − B ẋ_s. ``force_reflection``: τ_m = −K_mfs f_s
+    (K_mfs = 1 by default) and the slave servo. ``force_reflecting_servo``: τ_m = K_mfm f_m −
+    K_mfs f_s (2.5, 3.5 by default: Sec. VII-C's τ_m = −f_s − K_f (f_s − f_m) with K_f = 2.5)
+    and the slave servo. ``relative``: damping of the velocity *error* (K'_mps = −B,
+    K'_spm = B) instead of each arm's own velocity. K (N/m), B (N·s/m), force gains (-).
+    """
+    v.one_of("scheme", name, CONVENTIONAL)
+    rel = B if relative else 0.0
+    slave = {"K_spm": K, "K_sps": K, "Kv_spm": rel, "Kv_sps": B}
+    if name == "position_servo":
+        return {"K_mpm": -K, "K_mps": -K, "Kv_mpm": -B, "Kv_mps": -rel, **slave}
+    if name == "force_reflection":
+        return {"K_mfs": 1.0 if K_mfs is None else K_mfs, **slave}
+    return {"K_mfm": K_mfm, "K_mfs": 3.5 if K_mfs is None else K_mfs, **slave}
+
+
+def intervening_gains(*, m_m: float, b_m: float, m_s: float, b_s: float, k1: float, k2: float,
+                      m_hat: float = 0.0, b_hat: float = 0.0, c_hat: float = 0.0,
+                      lam: float = 0.0, k_mf: float = 0.0, k_sf: float = 0.0) -> dict[str, float]:
+    """The 16 gains of (70)-(71) ((65)-(66) when m̂ = b̂ = ĉ = λ = 0) for the arm model m, b.
+
+    (70): τ_m = m_m[ẍ_ms + k1(ẋ_ms − ẋ_m) + k2(x_ms − x_m)] + b_m ẋ_m
+               − (1 + k_mf)/2 (m̂ ẍ_ms + b̂ ẋ_ms + ĉ x_ms) + (λ/2) m_m f_ms − k_mf (f_ms − f_m) − f_ms
+    (71): τ_s = m_s[ẍ_ms + k1(ẋ_ms − ẋ_s) + k2(x_ms − x_s)] + b_s ẋ_s
+               − (1 + k_sf)/2 (m̂ ẍ_ms + b̂ ẋ_ms + ĉ x_ms) − (λ/2) m_s f_ms + k_sf (f_ms − f_s) + f_ms
+    expanded in x_m, ẋ_m, ẍ_m, f_m, x_s, ... (x_ms = (x_m + x_s)/2 splits every x_ms term half
+    to the x_m gains, half to the x_s gains; f_ms likewise). (71) ends in "+ k_sf (f_ms − f_s) +
+    f_ms", not the OCR'd "− ... − f_ms" of (66): see :func:`yokokohji_preset`.
+    """
+    mm, ms = m_m, m_s
+    am = 0.5 * (1.0 + k_mf)
+    a_s = 0.5 * (1.0 + k_sf)
+    # τ_m = own·(x_m, ẋ_m, ẍ_m, f_m) + peer·(x_s, ...); (5) has peer = −(K_mps, ...)
+    return {
+        "K_mpm": -0.5 * mm * k2 - 0.5 * am * c_hat,
+        "Kv_mpm": -0.5 * mm * k1 + b_m - 0.5 * am * b_hat,
+        "Ka_mpm": 0.5 * mm - 0.5 * am * m_hat,
+        "K_mfm": 0.25 * lam * mm + 0.5 * k_mf - 0.5,
+        "K_mps": -(0.5 * mm * k2 - 0.5 * am * c_hat),
+        "Kv_mps": -(0.5 * mm * k1 - 0.5 * am * b_hat),
+        "Ka_mps": -(0.5 * mm - 0.5 * am * m_hat),
+        "K_mfs": -(0.25 * lam * mm - 0.5 * k_mf - 0.5),
+        # τ_s = peer·(x_m, ...) − (K_sps, ...)·(x_s, ...)
+        "K_spm": 0.5 * ms * k2 - 0.5 * a_s * c_hat,
+        "Kv_spm": 0.5 * ms * k1 - 0.5 * a_s * b_hat,
+        "Ka_spm": 0.5 * ms - 0.5 * a_s * m_hat,
+        "K_sfm": -0.25 * lam * ms + 0.5 * k_sf + 0.5,
+        "K_sps": -(-0.5 * ms * k2 - 0.5 * a_s * c_hat),
+        "Kv_sps": -(-0.5 * ms * k1 + b_s - 0.5 * a_s * b_hat),
+        "Ka_sps": -(0.5 * ms - 0.5 * a_s * m_hat),
+        "K_sfs": -(-0.25 * lam * ms - 0.5 * k_sf + 0.5),
+    }
+
+
+def experiment_gains(*, M_bar: float, kappa: float = 0.8, K_v: float = 166.7,
+                     K_p: float = 1333.3) -> dict[str, float]:
+    """Sec. VII-C's "proposed type" with the dynamics-compensation coefficient κ:
+
+        τ_m = κM̄ẍ_ms + K_v(ẋ_s − ẋ_m) + K_p(x_s − x_m) − f_ms
+        τ_s = κM̄ẍ_ms + K_v(ẋ_m − ẋ_s) + K_p(x_m − x_s) + f_ms
+
+    i.e. (70)-(71) with m = M̄ on both arms, b = 0, k1 = 2K_v/M̄, k2 = 2K_p/M̄, λ = 0, k_f = 0 and
+    m̂ = 2(1 − κ)M̄: with κ < 1 the operator feels the intervening inertia 2(1 − κ)M̄.
+    M̄ (kg), K_v (N·s/m), K_p (N/m).
+    """
+    return intervening_gains(m_m=M_bar, b_m=0.0, m_s=M_bar, b_s=0.0, k1=2.0 * K_v / M_bar,
+                             k2=2.0 * K_p / M_bar, m_hat=2.0 * (1.0 - kappa) * M_bar)
 
 
 def yokokohji(
     *, m_m: float, b_m: float, m_s: float, b_s: float, T1: float = 0.0, T2: float = 0.0,
-    label: str = "", **gains: float,
+    label: str = "", cutoff: float | None = None, **gains: float,
 ) -> LinearTeleoperator:
     """Two-port of the general form (5)-(6) on the plants (1)-(2).
 
     Parameters (keyword only): m_m, m_s [kg] (> 0), b_m, b_s [N·s/m] (>= 0); T1, T2 [s];
     any of :data:`GAIN_NAMES` (default 0): position gains [N/m], velocity [N·s/m],
-    acceleration [kg], force gains [-].
+    acceleration [kg], force gains [-]. ``cutoff`` [Hz]: the accelerations are low-passed,
+    F(s) = ω_c/(s + ω_c) on every K'' term (the continuous equivalent of the controller's
+    ``filtered`` acceleration source; its half-sample backward difference is neglected).
     """
     unknown = sorted(set(gains) - set(GAIN_NAMES))
     if unknown:
@@ -65,9 +149,11 @@ def yokokohji(
     bm, bs = v.nonneg("b_m", b_m, "N·s/m"), v.nonneg("b_s", b_s, "N·s/m")
     t1, t2 = v.nonneg("T1", T1, "s"), v.nonneg("T2", T2, "s")
     params = dict(g, m_m=mm, b_m=bm, m_s=ms, b_s=bs, T1=t1, T2=t2)
+    if cutoff is not None:
+        params["cutoff"] = v.positive("cutoff", cutoff, "Hz")
 
     def kernel(s: np.ndarray) -> np.ndarray:
-        P = _pqrs(g, s, t1, t2)
+        P = pqrs(params, s, t1, t2)
         zm, zs = mm * s + bm, ms * s + bs
         ker = np.zeros((s.size, 2, 4), dtype=complex)
         # (14) as A [I_m, −I_s] − B [V_m, V_s] = 0, with [I1, I2] = [I_m, −I_s].
@@ -77,16 +163,29 @@ def yokokohji(
         ker[:, 1, 2], ker[:, 1, 3] = -P["Q_s"], 1.0 + P["S_s"]
         return ker
 
-    ok, note = _hybrid_poles(g, mm, bm, ms, bs, t1 + t2)
+    if cutoff is not None and any(g[f"Ka_{b}"] for b in _BLOCKS):
+        ok, note = None, "not decided with the acceleration filter"
+    else:
+        ok, note = _hybrid_poles(g, mm, bm, ms, bs, t1 + t2)
     return LinearTeleoperator(
         family="yokokohji", params=params, kernel_fn=kernel, T1=t1, T2=t2,
         hybrid_poles_ok=ok, hybrid_poles_note=note, label=label or "general form (5)-(6)",
     )
 
 
-def _pqrs(g: Mapping[str, float], s: np.ndarray, t1: float, t2: float) -> dict[str, np.ndarray]:
+def pqrs(g: Mapping[str, float], s: np.ndarray, t1: float = 0.0,
+         t2: float = 0.0) -> dict[str, np.ndarray]:
+    """P, Q, R, S of (12)-(13) at complex frequencies ``s`` (velocity → force form), the
+    received signals' terms times their delay (R_m, S_m by e^{−sT2}; P_s, Q_s by e^{−sT1}).
+
+    ``g``: the 16 gains by name (:data:`GAIN_NAMES`) and optionally ``cutoff`` (Hz), which
+    low-passes every K'' term: K'' s ω_c/(s + ω_c).
+    """
+    cutoff = g.get("cutoff")
+    lag = 1.0 if cutoff is None else (2.0 * np.pi * cutoff) / (s + 2.0 * np.pi * cutoff)
+
     def poly(block: str) -> np.ndarray:
-        return g[f"Ka_{block}"] * s + g[f"Kv_{block}"] + g[f"K_{block}"] / s
+        return g[f"Ka_{block}"] * s * lag + g[f"Kv_{block}"] + g[f"K_{block}"] / s
 
     e1, e2 = np.exp(-s * t1), np.exp(-s * t2)
     one = np.ones_like(s)
@@ -129,7 +228,7 @@ def yokokohji_network(model: LinearTeleoperator, w: np.ndarray) -> dict[str, np.
         raise ConfigError(f"expected a yokokohji model, got family '{model.family}'")
     p = model.params
     s = 1j * v.grid(w)
-    P = _pqrs(p, s, model.T1, model.T2)
+    P = pqrs(p, s, model.T1, model.T2)
     zm, zs = p["m_m"] * s + p["b_m"], p["m_s"] * s + p["b_s"]
     Pm, Qm, Rm, Sm = P["P_m"], P["Q_m"], P["R_m"], P["S_m"]
     Ps, Qs, Rs, Ss = P["P_s"], P["Q_s"], P["R_s"], P["S_s"]
@@ -194,55 +293,47 @@ def yokokohji_preset(name: str, **kw: float | str) -> dict[str, float]:
     readings.
     ``ideal_coupling`` (65)-(66) (k1, k2, k_mf=0, k_sf=0, and the arm model m_m, b_m, m_s, b_s).
     ``intervening_impedance`` (70)-(71): as ideal_coupling plus m_hat, b_hat, c_hat, lam.
+    ``experiment``: Sec. VII-C's κ form (M_bar, kappa=0.8, K_v=166.7, K_p=1333.3).
+    The formulas are :func:`conventional_gains`, :func:`intervening_gains` and
+    :func:`experiment_gains`.
 
     Eq. (66) is printed with "− k_sf (f_ms − f_s) − f_ms"; the basic form (54), the
     derivation (55)-(59) and (71) all need "+ k_sf (f_ms − f_s) + f_ms" (and the paper's own
     Q_s = (k_sf + 1)/2, S_s = (k_sf − 1)/2 agree with the latter), which is what is used here.
     """
     v.one_of("preset", name, PRESETS)
-    if name in ("position_servo", "force_reflection", "force_reflecting_servo"):
+    if name in CONVENTIONAL:
         allowed = {"position_servo": {"kp", "kv", "velocity"},
                    "force_reflection": {"kp", "kv", "kf", "velocity"},
                    "force_reflecting_servo": {"kp", "kv", "kfm", "kfs", "velocity"}}[name]
         _only(name, kw, allowed)
         kp, kv = v.real("kp", kw.get("kp", 400.0)), v.real("kv", kw.get("kv", 50.0))
         rel = v.one_of("velocity", kw.get("velocity", "local"), ("relative", "local"))
-        rel_kv = kv if rel == "relative" else 0.0
-        slave = {"K_spm": kp, "K_sps": kp, "Kv_spm": rel_kv, "Kv_sps": kv}
-        if name == "position_servo":
-            return {"K_mpm": -kp, "K_mps": -kp, "Kv_mpm": -kv, "Kv_mps": -rel_kv, **slave}
-        if name == "force_reflection":
-            return {"K_mfs": v.real("kf", kw.get("kf", 1.0)), **slave}
-        return {"K_mfm": v.real("kfm", kw.get("kfm", 2.5)),
-                "K_mfs": v.real("kfs", kw.get("kfs", 3.5)), **slave}
+        key = "kf" if name == "force_reflection" else "kfs"
+        return conventional_gains(
+            name, K=kp, B=kv, K_mfm=v.real("kfm", kw.get("kfm", 2.5)),
+            K_mfs=None if key not in kw else v.real(key, kw[key]), relative=rel == "relative")
+    if name == "experiment":
+        _only(name, kw, {"M_bar", "kappa", "K_v", "K_p"})
+        if "M_bar" not in kw:
+            raise ConfigError("preset 'experiment' needs M_bar")
+        return experiment_gains(M_bar=v.positive("M_bar", kw["M_bar"], "kg"),
+                                kappa=v.real("kappa", kw.get("kappa", 0.8)),
+                                K_v=v.real("K_v", kw.get("K_v", 166.7)),
+                                K_p=v.real("K_p", kw.get("K_p", 1333.3)))
     base = {"k1", "k2", "k_mf", "k_sf", "m_m", "b_m", "m_s", "b_s"}
     extra = {"m_hat", "b_hat", "c_hat", "lam"} if name == "intervening_impedance" else set()
     _only(name, kw, base | extra)
     for req in ("k1", "k2", "m_m", "b_m", "m_s", "b_s"):
         if req not in kw:
             raise ConfigError(f"preset '{name}' needs {req}")
-    k1, k2 = v.real("k1", kw["k1"]), v.real("k2", kw["k2"])
-    kmf, ksf = v.real("k_mf", kw.get("k_mf", 0.0)), v.real("k_sf", kw.get("k_sf", 0.0))
-    mm, bm = v.positive("m_m", kw["m_m"]), v.nonneg("b_m", kw["b_m"])
-    ms, bs = v.positive("m_s", kw["m_s"]), v.nonneg("b_s", kw["b_s"])
-    mh, bh = v.real("m_hat", kw.get("m_hat", 0.0)), v.real("b_hat", kw.get("b_hat", 0.0))
-    ch, lam = v.real("c_hat", kw.get("c_hat", 0.0)), v.real("lam", kw.get("lam", 0.0))
-    # (70): τ_m = m_m[ẍ_ms + k1(ẋ_ms − ẋ_m) + k2(x_ms − x_m)] + b_m ẋ_m
-    #             − (1+k_mf)/2 [m̂ ẍ_ms + b̂ ẋ_ms + ĉ x_ms] + (λ/2) m_m f_ms − k_mf(f_ms − f_m) − f_ms
-    # x_ms = (x_m + x_s)/2 splits every x_ms term half to the x_m gains, half to the x_s gains.
-    am, as_ = (1.0 + kmf) / 4.0, (1.0 + ksf) / 4.0
-    return {
-        "Ka_mpm": mm / 2 - am * mh, "Kv_mpm": -mm * k1 / 2 + bm - am * bh,
-        "K_mpm": -mm * k2 / 2 - am * ch,
-        "Ka_mps": -mm / 2 + am * mh, "Kv_mps": -mm * k1 / 2 + am * bh,
-        "K_mps": -mm * k2 / 2 + am * ch,
-        "K_mfm": (kmf - 1) / 2 + lam * mm / 4, "K_mfs": (kmf + 1) / 2 - lam * mm / 4,
-        "Ka_spm": ms / 2 - as_ * mh, "Kv_spm": ms * k1 / 2 - as_ * bh,
-        "K_spm": ms * k2 / 2 - as_ * ch,
-        "Ka_sps": -ms / 2 + as_ * mh, "Kv_sps": ms * k1 / 2 - bs + as_ * bh,
-        "K_sps": ms * k2 / 2 + as_ * ch,
-        "K_sfm": (ksf + 1) / 2 - lam * ms / 4, "K_sfs": (ksf - 1) / 2 + lam * ms / 4,
-    }
+    return intervening_gains(
+        m_m=v.positive("m_m", kw["m_m"]), b_m=v.nonneg("b_m", kw["b_m"]),
+        m_s=v.positive("m_s", kw["m_s"]), b_s=v.nonneg("b_s", kw["b_s"]),
+        k1=v.real("k1", kw["k1"]), k2=v.real("k2", kw["k2"]),
+        m_hat=v.real("m_hat", kw.get("m_hat", 0.0)), b_hat=v.real("b_hat", kw.get("b_hat", 0.0)),
+        c_hat=v.real("c_hat", kw.get("c_hat", 0.0)), lam=v.real("lam", kw.get("lam", 0.0)),
+        k_mf=v.real("k_mf", kw.get("k_mf", 0.0)), k_sf=v.real("k_sf", kw.get("k_sf", 0.0)))
 
 
 def yokokohji_scheme(
@@ -250,7 +341,10 @@ def yokokohji_scheme(
     T2: float = 0.0, label: str = "", **kw: float | str,
 ) -> LinearTeleoperator:
     """:func:`yokokohji` with a preset's gains; the arm model of ideal_coupling /
-    intervening_impedance defaults to the plant (pass ``model_m_m`` etc. to mismatch it)."""
+    intervening_impedance defaults to the plant (pass ``model_m_m`` etc. to mismatch it), the M̄
+    of ``experiment`` to m_m (as the controller's default)."""
+    if name == "experiment":
+        kw = {"M_bar": m_m, **kw}
     if name in ("ideal_coupling", "intervening_impedance"):
         arm = {k: kw.pop(f"model_{k}", val) for k, val in
                (("m_m", m_m), ("b_m", b_m), ("m_s", m_s), ("b_s", b_s))}

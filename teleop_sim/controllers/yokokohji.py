@@ -62,7 +62,14 @@ import mujoco
 import numpy as np
 from pydantic import Field
 
-from ..analysis.model import KernelFn, LinearTeleoperator
+from ..analysis.model import LinearTeleoperator
+from ..analysis.yokokohji import (
+    conventional_gains,
+    experiment_gains,
+    intervening_gains,
+    pqrs,
+    yokokohji,
+)
 from ..config import ConfigModel
 from ..errors import ConfigError
 from .base import ControllerPair, Layout, PairContext, SiteContext, SiteController
@@ -127,17 +134,9 @@ class GainSet:
         return tm, ts
 
     def pqrs(self, s: np.ndarray) -> dict[str, np.ndarray]:
-        """P, Q, R, S of (12)-(13) at complex frequencies ``s`` (velocity → force form)."""
-        return {
-            "P_m": self.Ka_mpm * s + self.Kv_mpm + self.K_mpm / s,
-            "Q_m": np.full_like(s, self.K_mfm),
-            "R_m": self.Ka_mps * s + self.Kv_mps + self.K_mps / s,
-            "S_m": np.full_like(s, self.K_mfs),
-            "P_s": self.Ka_spm * s + self.Kv_spm + self.K_spm / s,
-            "Q_s": np.full_like(s, self.K_sfm),
-            "R_s": self.Ka_sps * s + self.Kv_sps + self.K_sps / s,
-            "S_s": np.full_like(s, self.K_sfs),
-        }
+        """P, Q, R, S of (12)-(13) at complex frequencies ``s`` (no delay):
+        :func:`teleop_sim.analysis.yokokohji.pqrs` of these gains."""
+        return pqrs(self.as_dict(), np.asarray(s, dtype=complex))
 
 
 @dataclass(frozen=True)
@@ -150,40 +149,10 @@ class ArmModel:
     b_s: float
 
 
-def intervening_gains(model: ArmModel, *, k1: float, k2: float, m_hat: float = 0.0,
-                      b_hat: float = 0.0, c_hat: float = 0.0, lam: float = 0.0,
-                      k_mf: float = 0.0, k_sf: float = 0.0) -> GainSet:
-    """The 16 gains of (70)-(71) ((65)-(66) when m̂ = b̂ = ĉ = λ = 0).
-
-    (70): τ_m = m_m[ẍ_ms + k1(ẋ_ms − ẋ_m) + k2(x_ms − x_m)] + b_m ẋ_m
-               − (1 + k_mf)/2 (m̂ ẍ_ms + b̂ ẋ_ms + ĉ x_ms) + (λ/2) m_m f_ms − k_mf (f_ms − f_m) − f_ms
-    (71): τ_s = m_s[ẍ_ms + k1(ẋ_ms − ẋ_s) + k2(x_ms − x_s)] + b_s ẋ_s
-               − (1 + k_sf)/2 (m̂ ẍ_ms + b̂ ẋ_ms + ĉ x_ms) − (λ/2) m_s f_ms + k_sf (f_ms − f_s) + f_ms
-    expanded in x_m, ẋ_m, ẍ_m, f_m, x_s, ... (x_ms = (x_m + x_s)/2, f_ms = (f_m + f_s)/2).
-    """
-    mm, ms = model.m_m, model.m_s
-    am = 0.5 * (1.0 + k_mf)
-    a_s = 0.5 * (1.0 + k_sf)
-    # τ_m = own·(x_m, ẋ_m, ẍ_m, f_m) + peer·(x_s, ...); (5) has peer = −(K_mps, ...)
-    return GainSet(
-        K_mpm=-0.5 * mm * k2 - 0.5 * am * c_hat,
-        Kv_mpm=-0.5 * mm * k1 + model.b_m - 0.5 * am * b_hat,
-        Ka_mpm=0.5 * mm - 0.5 * am * m_hat,
-        K_mfm=0.25 * lam * mm + 0.5 * k_mf - 0.5,
-        K_mps=-(0.5 * mm * k2 - 0.5 * am * c_hat),
-        Kv_mps=-(0.5 * mm * k1 - 0.5 * am * b_hat),
-        Ka_mps=-(0.5 * mm - 0.5 * am * m_hat),
-        K_mfs=-(0.25 * lam * mm - 0.5 * k_mf - 0.5),
-        # τ_s = peer·(x_m, ...) − (K_sps, ...)·(x_s, ...)
-        K_spm=0.5 * ms * k2 - 0.5 * a_s * c_hat,
-        Kv_spm=0.5 * ms * k1 - 0.5 * a_s * b_hat,
-        Ka_spm=0.5 * ms - 0.5 * a_s * m_hat,
-        K_sfm=-0.25 * lam * ms + 0.5 * k_sf + 0.5,
-        K_sps=-(-0.5 * ms * k2 - 0.5 * a_s * c_hat),
-        Kv_sps=-(-0.5 * ms * k1 + model.b_s - 0.5 * a_s * b_hat),
-        Ka_sps=-(0.5 * ms - 0.5 * a_s * m_hat),
-        K_sfs=-(-0.25 * lam * ms - 0.5 * k_sf + 0.5),
-    )
+def _intervening(model: ArmModel, **kw: float) -> GainSet:
+    """:func:`teleop_sim.analysis.yokokohji.intervening_gains` of (70)-(71) for ``model``."""
+    return GainSet(**intervening_gains(m_m=model.m_m, b_m=model.b_m, m_s=model.m_s,
+                                       b_s=model.b_s, **kw))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -238,9 +207,8 @@ class SymmetricPositionServo(_Scheme):
     damping: Literal["grounded", "relative"] = Field("grounded", description=_DAMPING)
 
     def gains(self, model: ArmModel) -> GainSet:
-        rel = self.B if self.damping == "relative" else 0.0
-        return GainSet(K_mpm=-self.K, K_mps=-self.K, Kv_mpm=-self.B, Kv_mps=-rel,
-                       K_spm=self.K, K_sps=self.K, Kv_sps=self.B, Kv_spm=rel)
+        return GainSet(**conventional_gains("position_servo", K=self.K, B=self.B,
+                                            relative=self.damping == "relative"))
 
 
 class ForceReflection(_Scheme):
@@ -253,8 +221,9 @@ class ForceReflection(_Scheme):
     damping: Literal["grounded", "relative"] = Field("grounded", description=_DAMPING)
 
     def gains(self, model: ArmModel) -> GainSet:
-        return GainSet(K_mfs=self.K_mfs, K_spm=self.K, K_sps=self.K, Kv_sps=self.B,
-                       Kv_spm=self.B if self.damping == "relative" else 0.0)
+        return GainSet(**conventional_gains("force_reflection", K=self.K, B=self.B,
+                                            K_mfs=self.K_mfs,
+                                            relative=self.damping == "relative"))
 
 
 class ForceReflectingServo(_Scheme):
@@ -275,8 +244,9 @@ class ForceReflectingServo(_Scheme):
     damping: Literal["grounded", "relative"] = Field("grounded", description=_DAMPING)
 
     def gains(self, model: ArmModel) -> GainSet:
-        return GainSet(K_mfm=self.K_mfm, K_mfs=self.K_mfs, K_spm=self.K, K_sps=self.K,
-                       Kv_sps=self.B, Kv_spm=self.B if self.damping == "relative" else 0.0)
+        return GainSet(**conventional_gains("force_reflecting_servo", K=self.K, B=self.B,
+                                            K_mfm=self.K_mfm, K_mfs=self.K_mfs,
+                                            relative=self.damping == "relative"))
 
 
 class IdealCoupling(_Scheme):
@@ -289,7 +259,7 @@ class IdealCoupling(_Scheme):
     k_sf: float = Field(0.0, ge=0, description="slave force gain k_sf (no effect ideally)")
 
     def gains(self, model: ArmModel) -> GainSet:
-        return intervening_gains(model, k1=self.k1, k2=self.k2, k_mf=self.k_mf, k_sf=self.k_sf)
+        return _intervening(model, k1=self.k1, k2=self.k2, k_mf=self.k_mf, k_sf=self.k_sf)
 
 
 class InterveningImpedance(_Scheme):
@@ -306,9 +276,8 @@ class InterveningImpedance(_Scheme):
     k_sf: float = Field(0.0, ge=0, description="slave force gain k_sf")
 
     def gains(self, model: ArmModel) -> GainSet:
-        return intervening_gains(model, k1=self.k1, k2=self.k2, m_hat=self.m_hat,
-                                 b_hat=self.b_hat, c_hat=self.c_hat, lam=self.lam,
-                                 k_mf=self.k_mf, k_sf=self.k_sf)
+        return _intervening(model, k1=self.k1, k2=self.k2, m_hat=self.m_hat, b_hat=self.b_hat,
+                            c_hat=self.c_hat, lam=self.lam, k_mf=self.k_mf, k_sf=self.k_sf)
 
 
 class ExperimentScheme(_Scheme):
@@ -326,9 +295,8 @@ class ExperimentScheme(_Scheme):
 
     def gains(self, model: ArmModel) -> GainSet:
         mbar = self.M_bar if self.M_bar is not None else model.m_m
-        # (70)-(71) with m = M̄, b = 0, k1 = 2K_v/M̄, k2 = 2K_p/M̄, m̂ = 2(1 − κ)M̄ (Sec. VII-C)
-        return intervening_gains(ArmModel(mbar, 0.0, mbar, 0.0), k1=2.0 * self.K_v / mbar,
-                                 k2=2.0 * self.K_p / mbar, m_hat=2.0 * (1.0 - self.kappa) * mbar)
+        return GainSet(**experiment_gains(M_bar=mbar, kappa=self.kappa, K_v=self.K_v,
+                                          K_p=self.K_p))
 
 
 Scheme = Annotated[
@@ -402,49 +370,6 @@ def resolve_model(params: YokokohjiParams, plant: ArmModel) -> ArmModel:
     )
 
 
-def kernel(gains: GainSet, plant: ArmModel, T1: float, T2: float,
-           cutoff: float | None = None) -> KernelFn:
-    """Kernel function s (N,) → (N, 2, 4) of (14) with delays, ``M @ [I1, I2, V1, V2] = 0``.
-
-    Port convention of :mod:`teleop_sim.analysis.twoport`: I1 = ẋ_m, I2 = −ẋ_s, V1 = f_m,
-    V2 = f_s. The slave's signals reach the master delayed by T2 (R_m, S_m times e^{−sT2}) and
-    the master's reach the slave delayed by T1 (P_s, Q_s times e^{−sT1}). Rows of (14):
-
-        (Z_m − P_m) I1 − R_m e2 I2 − (1 + Q_m) V1 + S_m e2 V2 = 0
-        −P_s e1 I1 − (Z_s + R_s) I2 − Q_s e1 V1 + (1 + S_s) V2 = 0
-
-    ``cutoff`` (Hz): the accelerations are low-passed, F(s) = ω_c/(s + ω_c) on every K'' term
-    (the continuous equivalent of the ``filtered`` source; its half-sample backward difference
-    is neglected).
-    """
-
-    def fn(s: np.ndarray) -> np.ndarray:
-        s = np.asarray(s, dtype=complex).reshape(-1)
-        g = gains.pqrs(s)
-        if cutoff is not None:
-            wc = 2.0 * math.pi * cutoff
-            lag = wc / (s + wc) - 1.0  # K'' s F(s) = K'' s + K'' s (F(s) - 1)
-            for key, ka in (("P_m", gains.Ka_mpm), ("R_m", gains.Ka_mps),
-                            ("P_s", gains.Ka_spm), ("R_s", gains.Ka_sps)):
-                g[key] = g[key] + ka * s * lag
-        e1 = np.exp(-s * T1)
-        e2 = np.exp(-s * T2)
-        zm = plant.m_m * s + plant.b_m
-        zs = plant.m_s * s + plant.b_s
-        ker = np.zeros((s.size, 2, 4), dtype=complex)
-        ker[:, 0, 0] = zm - g["P_m"]
-        ker[:, 0, 1] = -g["R_m"] * e2
-        ker[:, 0, 2] = -(1.0 + g["Q_m"])
-        ker[:, 0, 3] = g["S_m"] * e2
-        ker[:, 1, 0] = -g["P_s"] * e1
-        ker[:, 1, 1] = -(zs + g["R_s"])
-        ker[:, 1, 2] = -g["Q_s"] * e1
-        ker[:, 1, 3] = 1.0 + g["S_s"]
-        return ker
-
-    return fn
-
-
 def two_port(params: YokokohjiParams | Mapping, plant: ArmModel | Mapping, T1: float = 0.0,
              T2: float = 0.0) -> LinearTeleoperator:
     """The scheme's frequency-domain two-port for the given plant and delays.
@@ -453,28 +378,18 @@ def two_port(params: YokokohjiParams | Mapping, plant: ArmModel | Mapping, T1: f
     with m_m, b_m, m_s, b_s (kg, N·s/m). Returns a
     :class:`teleop_sim.analysis.model.LinearTeleoperator` (``.impedance(w)``, ``.hybrid(w)``,
     ``.two_port(w)`` with exact delays); the model-based schemes use ``params.model`` where given,
-    else the plant's own values (an exact model). Exact accelerations delegate to
-    :func:`teleop_sim.analysis.yokokohji.yokokohji` (same gain names); with ``acceleration =
-    { kind = "filtered" }`` the acceleration terms carry the filter (:func:`kernel`, ours: the
-    analysis builder has no filter).
+    else the plant's own values (an exact model). It is
+    :func:`teleop_sim.analysis.yokokohji.yokokohji` of the gains the controller runs; with
+    ``acceleration = { kind = "filtered" }`` the acceleration terms carry the filter
+    (``cutoff``).
     """
     p = params if isinstance(params, YokokohjiParams) else YokokohjiParams.model_validate(params)
     pl = plant if isinstance(plant, ArmModel) else ArmModel(**dict(plant))
     gains = p.scheme.gains(resolve_model(p, pl))
     acc = p.acceleration
-    label = f"yokokohji {p.scheme.kind}"
-    if not isinstance(acc, FilteredAcceleration):
-        # the analysis package's builder of (14) is the reference two-port of these gains
-        from ..analysis.yokokohji import yokokohji
-
-        return yokokohji(m_m=pl.m_m, b_m=pl.b_m, m_s=pl.m_s, b_s=pl.b_s, T1=T1, T2=T2,
-                         label=label, **gains.as_dict())
-    cutoff = acc.cutoff
-    return LinearTeleoperator(
-        family="yokokohji", params={**gains.as_dict(), "m_m": pl.m_m, "b_m": pl.b_m,
-                                    "m_s": pl.m_s, "b_s": pl.b_s},
-        kernel_fn=kernel(gains, pl, T1, T2, cutoff), T1=T1, T2=T2, label=label,
-    )
+    cutoff = acc.cutoff if isinstance(acc, FilteredAcceleration) else None
+    return yokokohji(m_m=pl.m_m, b_m=pl.b_m, m_s=pl.m_s, b_s=pl.b_s, T1=T1, T2=T2,
+                     label=f"yokokohji {p.scheme.kind}", cutoff=cutoff, **gains.as_dict())
 
 
 # ----------------------------------------------------------------------------------------------
