@@ -27,6 +27,7 @@ import numpy as np
 import pytest
 
 from teleop_sim.analysis.stability import is_passive
+from teleop_sim.analysis.yokokohji import intervening_gains
 from teleop_sim.controllers.base import Layout, SiteContext
 from teleop_sim.controllers.yokokohji import (
     SIGNALS,
@@ -42,7 +43,6 @@ from teleop_sim.controllers.yokokohji import (
     _YokokohjiSide,
     two_port,
 )
-from teleop_sim.analysis.yokokohji import intervening_gains
 from teleop_sim.errors import TeleopSimError
 from teleop_sim.loop import run
 from teleop_sim.scenario import scenario_from_dict
