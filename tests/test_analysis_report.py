@@ -102,11 +102,45 @@ def test_shipped_imaida_scenario():
     assert r["Jp"] > 0 and r["Jf"] > 0
 
 
+def _cho_park_reference(params, plant, T1, T2):
+    """Cho & Park's two-port written out independently of teleop_sim.analysis.cho_park (kept
+    here on purpose: a second derivation is a test, not package code). m', b' the real plant,
+    m, b the controller's model, r = m/m̄, e1 = e^{−sT1}, e2 = e^{−sT2}::
+
+        (m'_m s + b'_m − b_m + r_m b̄_m + r_m k̄_m/s) I1 − r_m V1 + r_m k_f e2 V2 = 0
+        (−m'_s s − b'_s + b_s − r_s b̄_s − r_s k̄_s/s) I2
+            − m_s k_p e1 [(b̄_s/m̄_s − b̄_m/m̄_m) + (k̄_s/m̄_s − k̄_m/m̄_m)/s] I1
+            − (m_s/m̄_m) k_p e1 V1 + (r_s + (m_s/m̄_m) k_p k_f e1 e2) V2 = 0
+    """
+    from teleop_sim.analysis.model import LinearTeleoperator
+
+    mi, si = params.master_impedance, params.slave_impedance
+    mm_r, bm_r, ms_r, bs_r = plant
+    cm, cs = params.plant_master, params.plant_slave
+    kp, kf = params.k_p, params.k_f
+    rm, rs = cm.mass / mi.mass, cs.mass / si.mass
+
+    def kernel(s):
+        e1, e2 = np.exp(-s * T1), np.exp(-s * T2)
+        ker = np.zeros((s.size, 2, 4), dtype=complex)
+        ker[:, 0, 0] = mm_r * s + bm_r - cm.damping + rm * mi.damping + rm * mi.stiffness / s
+        ker[:, 0, 2] = -rm
+        ker[:, 0, 3] = rm * kf * e2
+        ker[:, 1, 1] = -ms_r * s - bs_r + cs.damping - rs * si.damping - rs * si.stiffness / s
+        ker[:, 1, 0] = -cs.mass * kp * e1 * (
+            (si.damping / si.mass - mi.damping / mi.mass)
+            + (si.stiffness / si.mass - mi.stiffness / mi.mass) / s)
+        ker[:, 1, 2] = -cs.mass / mi.mass * kp * e1
+        ker[:, 1, 3] = rs + cs.mass / mi.mass * kp * kf * e1 * e2
+        return ker
+
+    return LinearTeleoperator(family="cho_park", params={}, kernel_fn=kernel, T1=T1, T2=T2)
+
+
 def test_cho_park_controller_two_port_equals_the_analysis_builder():
     # The scenario → model mapping (plant from the arm files, delays from the channel, model
-    # values from the controller table) must give our builder's two-port; and the controller
-    # module keeps its own derivation of (1)+(5), (2)+(7) (use_analysis=False), which must agree
-    # with ours. The controller's model differs from the plant so that plant terms do not cancel.
+    # values from the controller table) must give our builder's two-port; and an independent
+    # derivation of (1)+(5), (2)+(7) written out here (_cho_park_reference) must agree with it. The controller's model differs from the plant so that plant terms do not cancel.
     ctrl = {"kind": "impedance_loopback", "k_p": 0.1, "k_f": 0.05,
             "master_impedance": {"mass": 0.02, "damping": 0.05, "stiffness": 0.04},
             "slave_impedance": {"mass": 0.09, "damping": 5.5, "stiffness": 45.0},
@@ -121,10 +155,7 @@ def test_cho_park_controller_two_port_equals_the_analysis_builder():
                     b_s_model=0.2)
     w = np.geomspace(1e-2, 1e2, 200)
     np.testing.assert_allclose(model.hybrid(w), ours.hybrid(w), rtol=1e-10, atol=1e-14)
-    from teleop_sim.controllers.cho_park import Plant1DOF, two_port
-
-    theirs = two_port(sc.controller_params(), Plant1DOF(1.0, 0.0, 1.0, 0.0), T1=0.3, T2=0.5,
-                      use_analysis=False)
+    theirs = _cho_park_reference(sc.controller_params(), (1.0, 0.0, 1.0, 0.0), T1=0.3, T2=0.5)
     np.testing.assert_allclose(theirs.hybrid(w), ours.hybrid(w), rtol=1e-10, atol=1e-14)
     r = analyze_scenario(sc)
     assert "fstar_max" in r and r["plant"]["m_s"] == pytest.approx(1.0)

@@ -188,15 +188,17 @@ def test_two_port_is_eq9_with_exact_plant_model() -> None:
 
 
 def test_own_kernel_agrees_with_the_analysis_builder_under_model_error() -> None:
-    """two_port delegates to analysis.cho_park; the module's own derivation of (1)+(5),
-    (2)+(7) must give the same two-port, also when the controller's plant model is wrong
-    (then the plant terms do not cancel and H is not eq. 9)."""
+    """two_port delegates to analysis.cho_park; an independent derivation of (1)+(5), (2)+(7)
+    (tests/test_analysis_report.py) must give the same two-port, also when the controller's
+    plant model is wrong (then the plant terms do not cancel and H is not eq. 9)."""
+    from .test_analysis_report import _cho_park_reference
+
     ctrl = dict(TABLE2["stable"], plant_master={"mass": 0.8, "damping": 0.1},
                 plant_slave={"mass": 1.3, "damping": 0.2})
     params = ChoParkParams(**{k: v for k, v in ctrl.items() if k != "kind"})
     plant = Plant1DOF(1.0, 0.05, 1.0, 0.3)
     w = np.geomspace(1e-2, 1e3, 80)
-    ours = two_port(params, plant, T1=0.3, T2=0.5, use_analysis=False).hybrid(w)
+    ours = _cho_park_reference(params, (1.0, 0.05, 1.0, 0.3), T1=0.3, T2=0.5).hybrid(w)
     theirs = two_port(params, plant, T1=0.3, T2=0.5).hybrid(w)
     np.testing.assert_allclose(ours, theirs, rtol=1e-10, atol=1e-14)
     assert np.max(np.abs(ours[:, 0, 0] - cho_park_hybrid(

@@ -23,9 +23,15 @@ With exact plant knowledge the hybrid matrix is eq. (9)::
 
 Units follow Table 2: the master is rotational (kg·m², N·m·s, N·m), the slave translational
 (kg, N·s/m, N/m), k_p [m/rad], k_f [m].
+
+The coefficients of (5) and (7) are written once, in :func:`cho_park_law`: the
+``impedance_loopback`` controllers (:mod:`teleop_sim.controllers.cho_park`) run them and
+:func:`cho_park` builds the two-port from the same coefficients on the real plant.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -41,6 +47,60 @@ TABLE2_COMMON: dict[str, float] = {
 TABLE2_UNSTABLE: dict[str, float] = {"mbar_s": 0.09, "bbar_s": 3.73, "kbar_s": 80.0}
 TABLE2_STABLE: dict[str, float] = {"mbar_s": 0.09, "bbar_s": 5.50, "kbar_s": 45.0}
 TABLE2_RTT = 1.5  # T_max, the round-trip time the design must tolerate [s]
+
+
+@dataclass(frozen=True)
+class ChoParkLaw:
+    """The coefficients of the control laws (5) and (7), x in rad or m, f in N·m or N::
+
+        u_m = m_v ẋ_m + m_fh f_h − m_fe f_e^d − m_x x_m                                   (5)
+        u_s = s_v ẋ_s − s_x x_s + s_fh f_h^d + s_vm ẋ_m^d + s_xm x_m^d + s_fe f_e
+              − s_fedd f_e^dd                                                               (7)
+    """
+
+    m_v: float
+    m_fh: float
+    m_fe: float
+    m_x: float
+    s_v: float
+    s_x: float
+    s_fh: float
+    s_vm: float
+    s_xm: float
+    s_fe: float
+    s_fedd: float
+
+
+def cho_park_law(*, mbar_m: float, bbar_m: float, kbar_m: float, mbar_s: float, bbar_s: float,
+                 kbar_s: float, k_p: float, k_f: float, m_m: float, b_m: float, m_s: float,
+                 b_s: float) -> ChoParkLaw:
+    """The coefficients of (5), (7) for the desired impedances (eqs 4, 6), the scales k_p, k_f
+    and the plant model m, b the controllers assume (eqs 1-2). With r_m = m_m/m̄_m,
+    r_s = m_s/m̄_s::
+
+        u_m = (b_m − r_m b̄_m) ẋ_m + (r_m − 1) f_h − r_m (k_f f_e^d + k̄_m x_m)              (5)
+        u_s = (b_s − r_s b̄_s) ẋ_s − r_s k̄_s x_s + (m_s/m̄_m) k_p f_h^d
+              + m_s k_p [(b̄_s/m̄_s − b̄_m/m̄_m) ẋ_m^d + (k̄_s/m̄_s − k̄_m/m̄_m) x_m^d]
+              + (1 − r_s) f_e − (m_s/m̄_m) k_p k_f f_e^dd                                    (7)
+
+    (7)'s f_e coefficient (1 − r_s) = (m̄_s − m_s)/m̄_s and first term are the corrected
+    reading of the module docstring.
+    """
+    rm = m_m / mbar_m
+    rs = m_s / mbar_s
+    return ChoParkLaw(
+        m_v=b_m - rm * bbar_m,
+        m_fh=rm - 1.0,
+        m_fe=rm * k_f,
+        m_x=rm * kbar_m,
+        s_v=b_s - rs * bbar_s,
+        s_x=rs * kbar_s,
+        s_fh=m_s / mbar_m * k_p,
+        s_vm=m_s * k_p * (bbar_s / mbar_s - bbar_m / mbar_m),
+        s_xm=m_s * k_p * (kbar_s / mbar_s - kbar_m / mbar_m),
+        s_fe=1.0 - rs,
+        s_fedd=m_s / mbar_m * k_p * k_f,
+    )
 
 
 def cho_park(
@@ -110,31 +170,28 @@ def cho_park(
         params.update({"m_m": mm, "b_m": bm, "m_s": ms, "b_s": bs, "m_m_model": mmh,
                        "b_m_model": bmh, "m_s_model": msh, "b_s_model": bsh})
 
+    law = cho_park_law(mbar_m=mbm, bbar_m=bbm, kbar_m=kbm, mbar_s=mbs, bbar_s=bbs,
+                       kbar_s=kbs, k_p=kp, k_f=kf, m_m=mmh, b_m=bmh, m_s=msh, b_s=bsh)
+
     def kernel(s: np.ndarray) -> np.ndarray:
         e1, e2 = np.exp(-s * t1), np.exp(-s * t2)
-        # Master, (1) with (5): F_h = h11 V_m + k_f e^{−sT2} F_e, where the model error enters
-        # h11 through (m̄_m/m̂_m)(m_m s + b_m − b̂_m).
-        h11 = mbm / mmh * (mm * s + bm - bmh) + bbm + kbm / s
-        # Slave, (2) with (7):
-        #   α V_s = (m̂_s/m̄_m) k_p e1 F_h + m̂_s k_p β e1 V_m − (m̂_s/m̄_s) F_e
-        #           − (m̂_s/m̄_m) k_p k_f e1 e2 F_e      (last term: the loop-back f_e^dd)
-        alpha = ms * s + bs - bsh + msh / mbs * (bbs + kbs / s)
-        beta = (bbs / mbs - bbm / mbm) + (kbs / mbs - kbm / mbm) / s
+        # Variables [I1, I2, V1, V2] = [V_m, −V_s, F_h, F_e], x = V/s.
+        # Master, (1) with (5): (m_m s + b_m − m_v + m_x/s) V_m − (1 + m_fh) F_h + m_fe e2 F_e = 0
         ker = np.zeros((s.size, 2, 4), dtype=complex)
-        ker[:, 0, 0] = -h11
-        ker[:, 0, 2] = 1.0
-        ker[:, 0, 3] = -kf * e2
-        # Variables [I1, I2, V1, V2] = [V_m, −V_s, F_h, F_e].
-        ker[:, 1, 0] = -msh * kp * beta * e1
-        ker[:, 1, 1] = -alpha
-        ker[:, 1, 2] = -msh / mbm * kp * e1
-        ker[:, 1, 3] = msh / mbs + msh / mbm * kp * kf * e1 * e2
+        ker[:, 0, 0] = mm * s + bm - law.m_v + law.m_x / s
+        ker[:, 0, 2] = -(1.0 + law.m_fh)
+        ker[:, 0, 3] = law.m_fe * e2
+        # Slave, (2) with (7): (m_s s + b_s − s_v + s_x/s) V_s − e1 (s_vm + s_xm/s) V_m
+        #   − s_fh e1 F_h + (1 − s_fe + s_fedd e1 e2) F_e = 0   (last term: the loop-back f_e^dd)
+        ker[:, 1, 0] = -e1 * (law.s_vm + law.s_xm / s)
+        ker[:, 1, 1] = -(ms * s + bs - law.s_v + law.s_x / s)
+        ker[:, 1, 2] = -law.s_fh * e1
+        ker[:, 1, 3] = 1.0 - law.s_fe + law.s_fedd * e1 * e2
         return ker
 
-    # h22 = −(∂V_s/∂F_e) has the zeros of s·α as poles; h11 only the integrator k̄_m/s.
-    ok = hurwitz(np.array([msh / mbs * kbs, bs - bsh + msh / mbs * bbs, ms])) if kbs > 0 else (
-        bs - bsh + msh / mbs * bbs > 0
-    )
+    # h22 = −(∂V_s/∂F_e) has the zeros of s·(m_s s + b_s − s_v + s_x/s) as poles; h11 only the
+    # integrator k̄_m/s.
+    ok = hurwitz(np.array([law.s_x, bs - law.s_v, ms])) if kbs > 0 else bs - law.s_v > 0
     note = ("h11: pole at s = 0 with residue k̄_m >= 0; h22: poles at the zeros of "
             "m_s s^2 + (b_s − b̂_s + m̂_s b̄_s/m̄_s) s + m̂_s k̄_s/m̄_s")
     return LinearTeleoperator(

@@ -13,12 +13,9 @@ f_e^d = f_e(t − T2), f_e^dd = f_e(t − T1 − T2)::
     m̄_m ẍ_m + b̄_m ẋ_m + k̄_m x_m = f_h − k_f f_e^d
     m̄_s (ẍ_s − k_p ẍ_m^d) + b̄_s (ẋ_s − k_p ẋ_m^d) + k̄_s (x_s − k_p x_m^d) = −f_e
 
-Control laws (r_m = m_m/m̄_m, r_s = m_s/m̄_s)::
-
-    u_m = (b_m − r_m b̄_m) ẋ_m + (r_m − 1) f_h − r_m (k_f f_e^d + k̄_m x_m)                 (5)
-    u_s = (b_s − r_s b̄_s) ẋ_s − r_s k̄_s x_s + (m_s/m̄_m) k_p f_h^d
-          + m_s k_p [(b̄_s/m̄_s − b̄_m/m̄_m) ẋ_m^d + (k̄_s/m̄_s − k̄_m/m̄_m) x_m^d]
-          + (1 − r_s) f_e − (m_s/m̄_m) k_p k_f f_e^dd                                       (7)
+Control laws (5) and (7): their coefficients are
+:func:`teleop_sim.analysis.cho_park.cho_park_law` (written there once, with the equations; the
+two-port :func:`two_port` is built from the same coefficients).
 
 Reading of the OCR'd eq. (7): its f_e coefficient prints as (m̄_m − m_s)/m̄_m and its first
 term as (b_s − (m/m̄_s) b̄_s). Eliminating ẍ_s from (2) and (6), with ẍ_m^d taken from (4)
@@ -41,19 +38,24 @@ master, (r_m − 1) m_hand/(m_m + m_hand) < 1 is needed for that sampled feedbac
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 from pydantic import Field
 
+from ..analysis.cho_park import (
+    TABLE2_COMMON,
+    TABLE2_STABLE,
+    TABLE2_UNSTABLE,
+    ChoParkLaw,
+    cho_park,
+    cho_park_law,
+)
+from ..analysis.model import LinearTeleoperator
 from ..config import ConfigModel
 from ..errors import ConfigError
 from .base import ControllerPair, Layout, PairContext, SiteContext, SiteController
 from .registry import register
-
-if TYPE_CHECKING:  # the analysis package imports matplotlib: loaded only when a two-port is built
-    from ..analysis.model import LinearTeleoperator
 
 
 class DesiredImpedance(ConfigModel):
@@ -90,15 +92,29 @@ class ChoParkParams(ConfigModel):
         None, description="slave plant m_s, b_s used in eq. 7; default: the arm's own model")
 
 
+def _impedance(values: dict[str, float], side: str) -> dict[str, float]:
+    return {"mass": values[f"mbar_{side}"], "damping": values[f"bbar_{side}"],
+            "stiffness": values[f"kbar_{side}"]}
+
+
 #: Cho & Park Table 2 as ``[controller]`` tables: ``TABLE2["stable"]`` / ``TABLE2["unstable"]``
-#: (the same numbers as :data:`teleop_sim.analysis.cho_park.TABLE2_STABLE` etc.; T_max = 1.5 s).
+#: (:data:`teleop_sim.analysis.cho_park.TABLE2_COMMON`, ``TABLE2_STABLE``, ``TABLE2_UNSTABLE``
+#: in this family's keys; T_max = 1.5 s).
 TABLE2 = {
-    name: {"kind": "impedance_loopback", "k_p": 0.1, "k_f": 0.05,
-           "master_impedance": {"mass": 0.02, "damping": 0.05, "stiffness": 0.04},
-           "slave_impedance": slave}
-    for name, slave in (("stable", {"mass": 0.09, "damping": 5.50, "stiffness": 45.0}),
-                        ("unstable", {"mass": 0.09, "damping": 3.73, "stiffness": 80.0}))
+    name: {"kind": "impedance_loopback", "k_p": TABLE2_COMMON["k_p"],
+           "k_f": TABLE2_COMMON["k_f"], "master_impedance": _impedance(TABLE2_COMMON, "m"),
+           "slave_impedance": _impedance(slave, "s")}
+    for name, slave in (("stable", TABLE2_STABLE), ("unstable", TABLE2_UNSTABLE))
 }
+
+
+def law(params: ChoParkParams, master: PlantModel, slave: PlantModel) -> ChoParkLaw:
+    """The coefficients of (5), (7) for these parameters and plant models."""
+    mi, si = params.master_impedance, params.slave_impedance
+    return cho_park_law(mbar_m=mi.mass, bbar_m=mi.damping, kbar_m=mi.stiffness,
+                        mbar_s=si.mass, bbar_s=si.damping, kbar_s=si.stiffness,
+                        k_p=params.k_p, k_f=params.k_f, m_m=master.mass, b_m=master.damping,
+                        m_s=slave.mass, b_s=slave.damping)
 
 
 @dataclass(frozen=True)
@@ -154,15 +170,9 @@ class JointForce:
 class ChoParkMaster(SiteController):
     """Eq. (5). Sends x_m, ẋ_m, f_h and echoes the received f_e^d (the loop-back)."""
 
-    def __init__(self, ctx: SiteContext, layout: Layout, peer: Layout, params: ChoParkParams,
-                 plant: PlantModel) -> None:
+    def __init__(self, ctx: SiteContext, layout: Layout, peer: Layout, c: ChoParkLaw) -> None:
         super().__init__(ctx, layout, peer)
-        imp = params.master_impedance
-        r = plant.mass / imp.mass
-        self.c_v = plant.damping - r * imp.damping
-        self.c_fh = r - 1.0
-        self.c_fe = r * params.k_f
-        self.c_x = r * imp.stiffness
+        self.c_v, self.c_fh, self.c_fe, self.c_x = c.m_v, c.m_fh, c.m_fe, c.m_x
         # operator force on the master = −(force the master exerts on the hand)
         self.f_h = JointForce(self.view, -1.0)
         self._in_fe = peer["f_e"].start
@@ -201,19 +211,10 @@ class ChoParkMaster(SiteController):
 class ChoParkSlave(SiteController):
     """Eq. (7) with f_e^dd taken from the master's echo. Sends x_s, ẋ_s, f_e."""
 
-    def __init__(self, ctx: SiteContext, layout: Layout, peer: Layout, params: ChoParkParams,
-                 plant: PlantModel) -> None:
+    def __init__(self, ctx: SiteContext, layout: Layout, peer: Layout, c: ChoParkLaw) -> None:
         super().__init__(ctx, layout, peer)
-        mi, si = params.master_impedance, params.slave_impedance
-        ms, kp, kf = plant.mass, params.k_p, params.k_f
-        r = ms / si.mass
-        self.c_v = plant.damping - r * si.damping
-        self.c_x = r * si.stiffness
-        self.c_fh = ms / mi.mass * kp
-        self.c_vm = ms * kp * (si.damping / si.mass - mi.damping / mi.mass)
-        self.c_xm = ms * kp * (si.stiffness / si.mass - mi.stiffness / mi.mass)
-        self.c_fe = 1.0 - r
-        self.c_fedd = ms / mi.mass * kp * kf
+        self.c_v, self.c_x, self.c_fh = c.s_v, c.s_x, c.s_fh
+        self.c_vm, self.c_xm, self.c_fe, self.c_fedd = c.s_vm, c.s_xm, c.s_fe, c.s_fedd
         self.f_e = JointForce(self.view, 1.0)
         self._i = [peer[n].start for n in ("x", "xd", "f_h", "f_e_echo")]
         self._o = [layout[n].start for n in ("x", "xd", "f_e")]
@@ -265,8 +266,9 @@ def build_cho_park(params: ChoParkParams, ctx: PairContext) -> ControllerPair:
         if side.n != 1:
             raise ConfigError(f"impedance_loopback: the {side.side} arm has {side.n} joints; "
                               "expected 1 (lock the others)")
-    master = ChoParkMaster(ctx.master, LAYOUT_MASTER, LAYOUT_SLAVE, params, pm)
-    slave = ChoParkSlave(ctx.slave, LAYOUT_SLAVE, LAYOUT_MASTER, params, ps)
+    c = law(params, pm, ps)
+    master = ChoParkMaster(ctx.master, LAYOUT_MASTER, LAYOUT_SLAVE, c)
+    slave = ChoParkSlave(ctx.slave, LAYOUT_SLAVE, LAYOUT_MASTER, c)
     pair = ControllerPair(master, slave)
     pair.position_scale = params.k_p  # type: ignore[attr-defined]
     pair.force_scale = params.k_f  # type: ignore[attr-defined]
@@ -279,72 +281,28 @@ def build_cho_park(params: ChoParkParams, ctx: PairContext) -> ControllerPair:
 
 
 def two_port(params: ChoParkParams, plant: Plant1DOF | None = None, T1: float = 0.0,
-             T2: float = 0.0, *, use_analysis: bool = True) -> LinearTeleoperator:
+             T2: float = 0.0) -> LinearTeleoperator:
     """The two-port of controllers (5), (7) on the real plant ``plant`` with delays T1, T2 (s).
 
-    Delegates to :func:`teleop_sim.analysis.cho_park.cho_park` (port convention [I1, I2, V1,
-    V2] = [ẋ_m, −ẋ_s, f_h, f_e]; Cho & Park's f_e is already the force on the environment).
-    The controller's plant models (``plant_master``/``plant_slave``, default: the real plant)
-    are the model values inside (5) and (7); when they equal ``plant`` this is the paper's
-    hybrid matrix (9): h11 = m̄_m s + b̄_m + k̄_m/s, h12 = k_f e^{−sT2}, h21 = −k_p e^{−sT1},
-    h22 = s/(m̄_s s² + b̄_s s + k̄_s). Without ``plant`` the model cancels exactly (eq. 9).
-
-    ``use_analysis = False`` builds this module's own kernel instead (an independent
-    derivation, kept so that the two can be checked against each other), with m', b' the real
-    plant, m, b the controller's model, e1 = e^{−sT1}, e2 = e^{−sT2}::
-
-        (m'_m s + b'_m − b_m + r_m b̄_m + r_m k̄_m/s) I1 − r_m V1 + r_m k_f e2 V2 = 0
-        (−m'_s s − b'_s + b_s − r_s b̄_s − r_s k̄_s/s) I2
-            − m_s k_p e1 [(b̄_s/m̄_s − b̄_m/m̄_m) + (k̄_s/m̄_s − k̄_m/m̄_m)/s] I1
-            − (m_s/m̄_m) k_p e1 V1 + (r_s + (m_s/m̄_m) k_p k_f e1 e2) V2 = 0
+    :func:`teleop_sim.analysis.cho_park.cho_park` of these parameters (port convention [I1, I2,
+    V1, V2] = [ẋ_m, −ẋ_s, f_h, f_e]; Cho & Park's f_e is already the force on the environment),
+    built from the same coefficients (:func:`~teleop_sim.analysis.cho_park.cho_park_law`) the
+    controllers run. The controller's plant models (``plant_master``/``plant_slave``, default:
+    the real plant) are the model values inside (5) and (7); when they equal ``plant`` this is
+    the paper's hybrid matrix (9): h11 = m̄_m s + b̄_m + k̄_m/s, h12 = k_f e^{−sT2},
+    h21 = −k_p e^{−sT1}, h22 = s/(m̄_s s² + b̄_s s + k̄_s). Without ``plant`` the model cancels
+    exactly (eq. 9).
     """
-    from ..analysis.cho_park import cho_park
-    from ..analysis.model import LinearTeleoperator
-
     mi, si = params.master_impedance, params.slave_impedance
-    if use_analysis:
-        kw: dict[str, float] = {}
-        if plant is not None:
-            cm = params.plant_master or PlantModel(mass=plant.master_mass,
-                                                   damping=plant.master_damping)
-            cs = params.plant_slave or PlantModel(mass=plant.slave_mass,
-                                                  damping=plant.slave_damping)
-            kw = dict(m_m=plant.master_mass, b_m=plant.master_damping, m_s=plant.slave_mass,
-                      b_s=plant.slave_damping, m_m_model=cm.mass, b_m_model=cm.damping,
-                      m_s_model=cs.mass, b_s_model=cs.damping)
-        return cho_park(mbar_m=mi.mass, bbar_m=mi.damping, kbar_m=mi.stiffness,
-                        mbar_s=si.mass, bbar_s=si.damping, kbar_s=si.stiffness,
-                        k_p=params.k_p, k_f=params.k_f, T1=T1, T2=T2, **kw)
-    if T1 < 0 or T2 < 0:
-        raise ConfigError(f"delays T1 = {T1}, T2 = {T2} s; expected values >= 0")
-    real = plant or Plant1DOF(1.0, 0.0, 1.0, 0.0)
-    cm = params.plant_master or PlantModel(mass=real.master_mass, damping=real.master_damping)
-    cs = params.plant_slave or PlantModel(mass=real.slave_mass, damping=real.slave_damping)
-    if plant is None:  # exact model: the real plant is the controller's model
-        real = Plant1DOF(cm.mass, cm.damping, cs.mass, cs.damping)
-    kp, kf = params.k_p, params.k_f
-    rm, rs = cm.mass / mi.mass, cs.mass / si.mass
-
-    def kernel(s: np.ndarray) -> np.ndarray:
-        e1, e2 = np.exp(-s * T1), np.exp(-s * T2)
-        ker = np.zeros((s.size, 2, 4), dtype=complex)
-        ker[:, 0, 0] = (real.master_mass * s + real.master_damping - cm.damping
-                        + rm * mi.damping + rm * mi.stiffness / s)
-        ker[:, 0, 2] = -rm
-        ker[:, 0, 3] = rm * kf * e2
-        ker[:, 1, 1] = (-real.slave_mass * s - real.slave_damping + cs.damping
-                        - rs * si.damping - rs * si.stiffness / s)
-        ker[:, 1, 0] = -cs.mass * kp * e1 * (
-            (si.damping / si.mass - mi.damping / mi.mass)
-            + (si.stiffness / si.mass - mi.stiffness / mi.mass) / s)
-        ker[:, 1, 2] = -cs.mass / mi.mass * kp * e1
-        ker[:, 1, 3] = rs + cs.mass / mi.mass * kp * kf * e1 * e2
-        return ker
-
-    values = dict(k_p=kp, k_f=kf, mbar_m=mi.mass, bbar_m=mi.damping, kbar_m=mi.stiffness,
-                  mbar_s=si.mass, bbar_s=si.damping, kbar_s=si.stiffness, T1=T1, T2=T2,
-                  m_m=real.master_mass, b_m=real.master_damping, m_s=real.slave_mass,
-                  b_s=real.slave_damping, m_m_model=cm.mass, b_m_model=cm.damping,
+    kw: dict[str, float] = {}
+    if plant is not None:
+        cm = params.plant_master or PlantModel(mass=plant.master_mass,
+                                               damping=plant.master_damping)
+        cs = params.plant_slave or PlantModel(mass=plant.slave_mass,
+                                              damping=plant.slave_damping)
+        kw = dict(m_m=plant.master_mass, b_m=plant.master_damping, m_s=plant.slave_mass,
+                  b_s=plant.slave_damping, m_m_model=cm.mass, b_m_model=cm.damping,
                   m_s_model=cs.mass, b_s_model=cs.damping)
-    return LinearTeleoperator(family="cho_park", params=values, kernel_fn=kernel, T1=T1, T2=T2,
-                              label="Cho & Park (controller module's kernel)")
+    return cho_park(mbar_m=mi.mass, bbar_m=mi.damping, kbar_m=mi.stiffness,
+                    mbar_s=si.mass, bbar_s=si.damping, kbar_s=si.stiffness,
+                    k_p=params.k_p, k_f=params.k_f, T1=T1, T2=T2, **kw)
