@@ -85,20 +85,66 @@ def test_imaida_min_D1_for_unequal_delays_is_the_llewellyn_boundary() -> None:
     assert "need symmetric gains" in format_report(r)
 
 
+def _wave_reference(p, plant, T1, T2):
+    """The wave teleoperator's two-port eliminated numerically from its defining equations (an
+    independent derivation of analysis.wave's closed form, kept here on purpose). Variables
+    [I1, I2, V1, V2] = [ẋ_m, −ẋ_s, f_h, f_env]; internal u_m, v_m, u_s, v_s, F_m, F_s and the
+    decoded velocity W = ẋ_sd::
+
+        V1 = (m_m s + b_m + B_m) I1 + F_m        F_m = b I1 − sqrt(2b) v_m
+        u_m = sqrt(2b) I1 − v_m                  v_m = e^{−sT2} v_s,   u_s = e^{−sT1} u_m
+        F_s = (B_s + K_s/s)(W + I2)              b W = sqrt(2b) u_s − F_s
+        v_s = u_s − sqrt(2/b) F_s                V2 = F_s + (m_s s + b_s) I2
+
+    The rows combining to zero on the internals are the left null space of their block (its
+    last two left singular vectors), so the kernel is that null space times the external block.
+    """
+    from teleop_sim.analysis.twoport import TwoPort
+
+    m_m, b_m, m_s, b_s = plant
+    b, r = p["b"], np.sqrt(2.0 * p["b"])
+
+    def kernel(s):
+        n = s.size
+        e1, e2 = np.exp(-s * T1), np.exp(-s * T2)
+        zc = p["B_s"] + p["K_s"] / s
+        ext = np.zeros((n, 9, 4), dtype=complex)
+        itl = np.zeros((n, 9, 7), dtype=complex)
+        # internal columns: u_m, v_m, u_s, v_s, F_m, F_s, W
+        ext[:, 0, 2], ext[:, 0, 0] = 1.0, -(m_m * s + b_m + p["B_m"])
+        itl[:, 0, 4] = -1.0
+        itl[:, 1, 4], ext[:, 1, 0], itl[:, 1, 1] = 1.0, -b, r
+        itl[:, 2, 0], ext[:, 2, 0], itl[:, 2, 1] = 1.0, -r, 1.0
+        itl[:, 3, 1], itl[:, 3, 3] = 1.0, -e2
+        itl[:, 4, 2], itl[:, 4, 0] = 1.0, -e1
+        itl[:, 5, 5], itl[:, 5, 6], ext[:, 5, 1] = 1.0, -zc, -zc
+        itl[:, 6, 6], itl[:, 6, 2], itl[:, 6, 5] = b, -r, 1.0
+        itl[:, 7, 3], itl[:, 7, 2], itl[:, 7, 5] = 1.0, -1.0, 2.0 / r
+        ext[:, 8, 3], itl[:, 8, 5], ext[:, 8, 1] = 1.0, -1.0, -(m_s * s + b_s)
+        u, _, _ = np.linalg.svd(itl)
+        return np.conj(np.swapaxes(u[:, :, -2:], 1, 2)) @ ext
+
+    return lambda w: TwoPort(w, kernel(1j * w)).hybrid()
+
+
 def test_wave_two_port_closed_form_and_verdicts() -> None:
-    """The closed form equals the controller module's numerically eliminated kernel (SVD null
-    space: agreement 1e-9 absolute, its rounding measured 1.4e-11); statically it transmits
+    """The closed form equals an independent numerical elimination of the defining equations (SVD
+    null space: agreement 1e-9 absolute, its rounding measured 1.4e-11); the controller
+    family's two_port is the closed form; statically it transmits
     force and velocity exactly (h12(0) = 1: f_h = f_env; h21(0) = −1: ẋ_s = ẋ_m); it is
     passive and absolutely stable for any constant delays, where a Type A PD with D1 < K T is
     not."""
     from teleop_sim.controllers.wave import Plant, WaveParams, two_port
 
+    params = WaveParams(b=10.0, K_s=10.0, B_s=10.0, B_m=0.5)
     w = np.geomspace(1e-3, 1e3, 400)
     for T1, T2 in ((0.0, 0.0), (0.05, 0.05), (0.1, 0.5)):
         ours = wave_teleoperator(m_m=1.0, m_s=1.0, T1=T1, T2=T2, **{k: v for k, v in
                                                                    WAVE.items() if k != "kind"})
-        ref = two_port(WaveParams(b=10.0, K_s=10.0, B_s=10.0, B_m=0.5), Plant(1, 0, 1, 0), T1, T2)
-        np.testing.assert_allclose(ours.hybrid(w), ref.hybrid(w), rtol=0, atol=1e-9)
+        ref = _wave_reference(params.model_dump(), (1.0, 0.0, 1.0, 0.0), T1, T2)
+        np.testing.assert_allclose(ours.hybrid(w), ref(w), rtol=0, atol=1e-9)
+        family = two_port(params, Plant(1, 0, 1, 0), T1, T2)
+        np.testing.assert_array_equal(family.hybrid(w), ours.hybrid(w))
         h0 = ours.hybrid(np.array([1e-7]))[0]
         assert h0[0, 1] == pytest.approx(1.0, abs=1e-5) and h0[1, 0] == pytest.approx(-1, abs=1e-5)
     data = scenario_dict(channel={"forward": {"kind": "constant", "delay": 0.1},

@@ -140,7 +140,8 @@ def _cho_park_reference(params, plant, T1, T2):
 def test_cho_park_controller_two_port_equals_the_analysis_builder():
     # The scenario → model mapping (plant from the arm files, delays from the channel, model
     # values from the controller table) must give our builder's two-port; and an independent
-    # derivation of (1)+(5), (2)+(7) written out here (_cho_park_reference) must agree with it. The controller's model differs from the plant so that plant terms do not cancel.
+    # derivation of (1)+(5), (2)+(7) written out here (_cho_park_reference) must agree with it.
+    # The controller's model differs from the plant so that plant terms do not cancel.
     ctrl = {"kind": "impedance_loopback", "k_p": 0.1, "k_f": 0.05,
             "master_impedance": {"mass": 0.02, "damping": 0.05, "stiffness": 0.04},
             "slave_impedance": {"mass": 0.09, "damping": 5.5, "stiffness": 45.0},
@@ -217,3 +218,19 @@ def test_unsupported_scenarios_are_rejected():
 def test_analyze_linear_rejects_non_models():
     with pytest.raises(ConfigError, match="expected a LinearTeleoperator"):
         analyze_linear("pd")  # type: ignore[arg-type]
+
+
+def test_every_family_registers_its_linear_model_or_why_not():
+    # `analyze` reads the family's registered model (register(..., linear=...)); a family
+    # without one must say why (register(..., linear_refusal=...)), and that text is the error.
+    from teleop_sim.controllers.registry import list_controllers
+
+    fams = list_controllers()
+    assert {f.kind for f in fams if f.linear is not None} == {
+        "pd", "impedance_loopback", "four_channel", "yokokohji", "wave_variables"}
+    for f in fams:
+        assert (f.linear is None) != (f.linear_refusal is None), f.kind
+        if f.linear_refusal:
+            with pytest.raises(ConfigError, match="no linear frequency-domain model: "):
+                model_from_scenario(_scenario(controller={"kind": f.kind, **(
+                    {"inner": {"kind": "pd", "K": 1.0}} if f.kind == "tdpa" else {})}))

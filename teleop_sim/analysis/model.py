@@ -1,10 +1,12 @@
 """The frequency-domain model of one linear 1-DOF teleoperator (controller + plant + delays).
 
 Each controller family has a builder (``imaida_pd``, ``cho_park``, ``delgado_4c``,
-``yokokohji``; the wave-variable teleoperator's is :func:`teleop_sim.controllers.wave.two_port`)
-that takes the family's plain parameters, under the papers' symbols, and returns a
-:class:`LinearTeleoperator`. The controller classes of the simulation delegate to these builders,
-so the analysis and the simulation describe the same controller.
+``yokokohji``, ``wave_teleoperator``) that takes the family's plain parameters, under the
+papers' symbols, and returns a :class:`LinearTeleoperator`. Each controller family registers its
+linear model beside its parameters (``register(kind, Params, linear=...)``), which calls these
+builders with the gains the simulation's controllers run, so the analysis and the simulation
+describe the same controller. This package imports nothing from the controllers, the scenario
+or the engine.
 """
 
 from __future__ import annotations

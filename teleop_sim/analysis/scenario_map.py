@@ -1,8 +1,9 @@
 """Map a loaded :class:`teleop_sim.scenario.Scenario` to its linear model and analysis inputs.
 
-The controller families own their frequency-domain view (``two_port`` in each controller
-module, except ``pd``, whose two-port is :func:`teleop_sim.analysis.imaida_pd`), so the model
-analysed here is the one the simulation runs. This module only gathers the plain inputs:
+The controller families own their frequency-domain view: each registers its linear model
+beside its parameters (:func:`teleop_sim.controllers.registry.register`, ``linear=``), or the
+reason it has none, so the model analysed here is the one the simulation runs. This module
+only gathers the plain inputs:
 
 - plant m, b of each arm: the arm's Pinocchio mass M(q0) (with armature, the tool on the slave)
   and the joint's viscous damping — what the controllers' own plant identification uses;
@@ -25,13 +26,11 @@ analysed here is the one the simulation runs. This module only gathers the plain
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from ..errors import ConfigError
-from .imaida import imaida_pd
 from .maneuverability import Load
 from .model import LinearTeleoperator
 from .twoport import Impedance
@@ -166,88 +165,23 @@ def environment_load(scenario: Any) -> tuple[Load | None, str]:
     return None, f"{kind} is not linear: J_p, J_f only for the free and rigid limits"
 
 
-def _pd(params: Any, plant: Plant, T1: float, T2: float) -> LinearTeleoperator:
-    g = params.side_gains(1)
-    m_m, b_m, m_s, b_s = plant
-    return imaida_pd(
-        m_m=m_m, b_m=b_m, m_s=m_s, b_s=b_s,
-        K_m=float(g["K_m"][0]), K_s=float(g["K_s"][0]),
-        D1_m=float(g["D1_m"][0]), D1_s=float(g["D1_s"][0]),
-        D2_m=float(g["D2_m"][0]), D2_s=float(g["D2_s"][0]),
-        T1=T1, T2=T2, n=float(params.n),
-    )
-
-
-def _cho(params: Any, plant: Plant, T1: float, T2: float) -> LinearTeleoperator:
-    from ..controllers.cho_park import Plant1DOF, two_port
-
-    return two_port(params, Plant1DOF(*plant), T1=T1, T2=T2)
-
-
-def _four_channel(params: Any, plant: Plant, T1: float, T2: float) -> LinearTeleoperator:
-    from ..controllers.four_channel import Plant as FCPlant
-    from ..controllers.four_channel import two_port
-
-    m_m, b_m, m_s, b_s = plant
-    return two_port(params, FCPlant(m_m, b_m, m_s, b_s), T1=T1, T2=T2)
-
-
-def _yokokohji(params: Any, plant: Plant, T1: float, T2: float) -> LinearTeleoperator:
-    from ..controllers.yokokohji import ArmModel, two_port
-
-    lever2 = float(params.lever) ** 2
-    m_m, b_m, m_s, b_s = plant
-    return two_port(params, ArmModel(m_m / lever2, b_m / lever2, m_s / lever2, b_s / lever2),
-                    T1=T1, T2=T2)
-
-
-def _wave(params: Any, plant: Plant, T1: float, T2: float) -> LinearTeleoperator:
-    """The joint-space wave-variable teleoperator (closed form,
-    :func:`teleop_sim.analysis.wave.wave_teleoperator`)."""
-    from .wave import wave_teleoperator
-
-    if getattr(params, "space", "joint") != "joint":
-        raise ConfigError("the wave-variable two-port is the joint-space 1-DOF one; "
-                          f"found space = '{params.space}'")
-    m_m, b_m, m_s, b_s = plant
-    return wave_teleoperator(b=params.b, K_s=params.K_s, B_s=params.B_s, B_m=params.B_m,
-                             m_m=m_m, b_m=b_m, m_s=m_s, b_s=b_s, T1=T1, T2=T2)
-
-
-BUILDERS: dict[str, Callable[[Any, Plant, float, float], LinearTeleoperator]] = {
-    "pd": _pd,
-    "impedance_loopback": _cho,
-    "four_channel": _four_channel,
-    "yokokohji": _yokokohji,
-    "wave_variables": _wave,
-}
-
-REFUSED: dict[str, str] = {
-    "tdpa": ("TDPA is nonlinear: its passivity controller switches a variable damper on and "
-             "off with the sign of the observed energy (β ≥ 0 depends on the state), so it has "
-             "no transfer-function two-port and no frequency-domain verdict. It is passive by "
-             "construction in the time domain: check `two_port_energy_min` and `teleop-sim "
-             "plot`'s energy figure of a run, and analyze its inner scheme alone by replacing "
-             "[controller] with the inner table"),
-    "fr4c_impedance": ("fr4c_impedance is a task-space inverse-dynamics law on 2-DOF arms with a "
-                       "state-dependent (variable) damping: there is no 1-DOF linear two-port"),
-    "none": "kind 'none' has no controller: nothing couples master and slave",
-}
-
-
 def model_from_scenario(scenario: Any) -> tuple[LinearTeleoperator, dict[str, Any]]:
     """(model, keyword arguments for :func:`teleop_sim.analysis.analyze_linear`).
 
     Raises ConfigError for a controller kind without a linear model, or non-1-DOF arms.
     """
+    from ..controllers.registry import family, list_controllers
+
     kind = scenario.controller.get("kind")
-    if kind in REFUSED:
-        raise ConfigError(f"controller kind '{kind}' has no linear frequency-domain model: "
-                          f"{REFUSED[kind]}")
-    if kind not in BUILDERS:
+    fam = family(kind)
+    if fam.linear is None:
+        if fam.linear_refusal:
+            raise ConfigError(f"controller kind '{kind}' has no linear frequency-domain model: "
+                              f"{fam.linear_refusal}")
+        supported = sorted(f.kind for f in list_controllers() if f.linear is not None)
         raise ConfigError(
             f"controller kind '{kind}' has no linear frequency-domain model; `analyze` supports "
-            f"{', '.join(sorted(BUILDERS))}"
+            f"{', '.join(supported)}"
         )
     params = scenario.controller_params()
     m_m, b_m = arm_plant(scenario.master, is_slave=False)
@@ -262,7 +196,7 @@ def model_from_scenario(scenario: Any) -> tuple[LinearTeleoperator, dict[str, An
         if loss:
             delays[name]["note"] += f"; {loss}"
     T1, T2 = delays["forward"]["used"], delays["backward"]["used"]
-    model = BUILDERS[kind](params, (m_m, b_m, m_s, b_s), T1, T2)
+    model = fam.linear(params, (m_m, b_m, m_s, b_s), T1, T2)
     load, env_note = environment_load(scenario)
     extra: dict[str, Any] = {"operator": operator_impedance(scenario)}
     if load is not None:

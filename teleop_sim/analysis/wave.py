@@ -17,9 +17,10 @@ r = sqrt(2b), delays e1 = e^{−sT1}, e2 = e^{−sT2}, port variables [I1, I2, V
                             β = −(2/r) Z_p/(Z_p + Z_s)
 
 and closing the channel, u_m (1 + α e1 e2) = r I1 − e2 β V2, gives the hybrid matrix
-[V1, I2] = H [I1, V2] in closed form (:func:`wave_hybrid`). It equals the kernel the controller
-module eliminates numerically (``controllers.wave.two_port``, an SVD null space) — a test holds
-them together — but without that elimination's ~1e-12 rounding, which matters for Llewellyn's
+[V1, I2] = H [I1, V2] in closed form (:func:`wave_hybrid`); it is the controller family's
+two-port (``controllers.wave.two_port``). It equals the kernel eliminated numerically from the
+equations above (an SVD null space, written independently in tests/test_analysis_honesty.py)
+— but without that elimination's ~1e-12 rounding, which matters for Llewellyn's
 η = 1 of a lossless channel. Llewellyn's pole conditions (a)-(b) on h11, h22 are not decided
 (the poles are roots of 1 + α e^{−s(T1+T2)}, transcendental): ``hybrid_poles_ok = None``.
 """

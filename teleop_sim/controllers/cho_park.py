@@ -257,7 +257,13 @@ LAYOUT_MASTER = Layout([("x", 1), ("xd", 1), ("f_h", 1), ("f_e_echo", 1)])
 LAYOUT_SLAVE = Layout([("x", 1), ("xd", 1), ("f_e", 1)])
 
 
-@register("impedance_loopback", ChoParkParams)
+def _linear(params: ChoParkParams, plant: tuple[float, float, float, float], T1: float,
+            T2: float) -> LinearTeleoperator:
+    """The registered linear model: :func:`two_port` on the plant (m_m, b_m, m_s, b_s)."""
+    return two_port(params, Plant1DOF(*plant), T1=T1, T2=T2)
+
+
+@register("impedance_loopback", ChoParkParams, linear=_linear)
 def build_cho_park(params: ChoParkParams, ctx: PairContext) -> ControllerPair:
     """Cho & Park: master/slave impedance control with force loop-back, eqs 5 and 7."""
     pm = params.plant_master or identify_plant(ctx.master)

@@ -400,7 +400,9 @@ class _FR4CSide(SiteController):
         self._rows[k - self.ctx.k0] = (b, r, tel_x, tel_y, ext_x, ext_y, zdd_x, zdd_y)
 
 
-@register("fr4c_impedance", DoNamerikawaParams)
+@register("fr4c_impedance", DoNamerikawaParams, linear_refusal=(
+    "fr4c_impedance is a task-space inverse-dynamics law on 2-DOF arms with a "
+    "state-dependent (variable) damping: there is no 1-DOF linear two-port"))
 def build_fr4c_impedance(params: DoNamerikawaParams, ctx: PairContext) -> ControllerPair:
     """Do & Namerikawa: task-space impedance control, four-channel force reflection (13)-(29)."""
     lm = _layout("F_op")

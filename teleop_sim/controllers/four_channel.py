@@ -329,7 +329,13 @@ class _Side(SiteController):
         self.traces["tau_cmd"][k - self.ctx.k0] = u
 
 
-@register("four_channel", FourChannelParams)
+def _linear(params: FourChannelParams, plant: tuple[float, float, float, float], T1: float,
+            T2: float) -> LinearTeleoperator:
+    """The registered linear model: :func:`two_port` on the plant (m_m, b_m, m_s, b_s)."""
+    return two_port(params, Plant(*plant), T1=T1, T2=T2)
+
+
+@register("four_channel", FourChannelParams, linear=_linear)
 def build_four_channel(params: FourChannelParams, ctx: PairContext) -> ControllerPair:
     """Delgado et al. generic 4C (eqs 5-6): PE, FP, PF, 3C-i, 3C-ii, γ-4C (Table 1, eq. 25)."""
     if params.space == "task":

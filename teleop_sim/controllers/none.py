@@ -29,7 +29,8 @@ class _Idle(SiteController):
         self.outbox[:] = self.view.q
 
 
-@register("none", NoneParams)
+@register("none", NoneParams,
+          linear_refusal="kind 'none' has no controller: nothing couples master and slave")
 def build_none(params: NoneParams, ctx: PairContext) -> ControllerPair:
     """No control: zero torques; each side sends its joint positions (for recording)."""
     lm = Layout([("q", ctx.master.n)])

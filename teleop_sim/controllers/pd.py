@@ -138,7 +138,14 @@ class _PDSide(SiteController):
         self.outbox[self._qd] = qd
 
 
-@register("pd", PDParams)
+def _linear(params: PDParams, plant: tuple[float, float, float, float], T1: float,
+            T2: float):
+    """The registered linear model: :func:`two_port` on the plant (m_m, b_m, m_s, b_s)."""
+    m_m, b_m, m_s, b_s = plant
+    return two_port(params, m_m=m_m, m_s=m_s, b_m=b_m, b_s=b_s, T1=T1, T2=T2)
+
+
+@register("pd", PDParams, linear=_linear)
 def build_pd(params: PDParams, ctx: PairContext) -> ControllerPair:
     """Imaida & Senda PD: grounded (Type A) or grounded + relative (Type B), eqs 10-11, 19-20."""
     if params.space == "task":

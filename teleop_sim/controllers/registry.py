@@ -1,10 +1,16 @@
 """Controller registry: ``[controller] kind = "..."`` resolves here.
 
-A family registers a parameter schema (a :class:`~teleop_sim.config.ConfigModel`) and a factory
-``factory(params, ctx: PairContext) -> ControllerPair``::
+A family registers a parameter schema (a :class:`~teleop_sim.config.ConfigModel`), a factory
+``factory(params, ctx: PairContext) -> ControllerPair`` and, beside them, its linear 1-DOF
+model for ``teleop-sim analyze`` — ``linear(params, plant, T1, T2) -> LinearTeleoperator``
+with ``plant`` = (m_m, b_m, m_s, b_s) of the two 1-DOF arms (kg or kg·m², N·s/m or N·m·s/rad)
+and the constant delays T1, T2 (s) — or the reason it has none (``linear_refusal``)::
 
-    @register("pd", PDParams)
+    @register("pd", PDParams, linear=linear_pd)
     def build_pd(params: PDParams, ctx: PairContext) -> ControllerPair: ...
+
+A family's two-port reads the same gain function as its controllers, so the analysis and the
+simulation describe one controller.
 """
 
 from __future__ import annotations
@@ -19,24 +25,36 @@ from pydantic import BaseModel, ValidationError
 from ..errors import ScenarioError
 from .base import ControllerPair, PairContext
 
+Plant = tuple[float, float, float, float]
+"""(m_m, b_m, m_s, b_s) of two 1-DOF arms: what a family's linear model is built on."""
+
 
 @dataclass(frozen=True)
 class Family:
+    """A registered controller family: ``kind``, its parameter schema, its factory, a summary
+    line (the factory's docstring), and its linear model (or why it has none)."""
+
     kind: str
     params: type[BaseModel]
     factory: Callable[[Any, PairContext], ControllerPair]
     summary: str
+    linear: Callable[[Any, Plant, float, float], Any] | None = None
+    linear_refusal: str | None = None
 
 
 _FAMILIES: dict[str, Family] = {}
 
 
-def register(kind: str, params: type[BaseModel]) -> Callable[[Callable], Callable]:
-    """Register a controller family under ``kind`` with its parameter schema."""
+def register(kind: str, params: type[BaseModel], *,
+             linear: Callable[[Any, Plant, float, float], Any] | None = None,
+             linear_refusal: str | None = None) -> Callable[[Callable], Callable]:
+    """Register a controller family under ``kind`` with its parameter schema and, optionally,
+    its linear model ``linear(params, plant, T1, T2)`` or the reason it has none."""
 
     def deco(factory: Callable) -> Callable:
         doc = (factory.__doc__ or "").strip().splitlines()
-        _FAMILIES[kind] = Family(kind, params, factory, doc[0] if doc else "")
+        _FAMILIES[kind] = Family(kind, params, factory, doc[0] if doc else "", linear,
+                                 linear_refusal)
         return factory
 
     return deco

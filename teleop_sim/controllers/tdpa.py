@@ -199,7 +199,13 @@ class TDPASide(SiteController):
         tr[3][k - self.ctx.k0] = self.E_out
 
 
-@register("tdpa", TDPAParams)
+@register("tdpa", TDPAParams, linear_refusal=(
+    "TDPA is nonlinear: its passivity controller switches a variable damper on and off with "
+    "the sign of the observed energy (β ≥ 0 depends on the state), so it has no "
+    "transfer-function two-port and no frequency-domain verdict. It is passive by "
+    "construction in the time domain: check `two_port_energy_min` and `teleop-sim plot`'s "
+    "energy figure of a run, and analyze its inner scheme alone by replacing [controller] "
+    "with the inner table"))
 def build_tdpa(params: TDPAParams, ctx: PairContext) -> ControllerPair:
     """Time-domain passivity observer + controller (Ryu et al.) around any inner scheme."""
     if params.space == "task":

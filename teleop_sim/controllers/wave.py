@@ -61,18 +61,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal
+from typing import Literal
 
 import numpy as np
 from pydantic import Field
 
+from ..analysis.model import LinearTeleoperator
+from ..analysis.wave import wave_teleoperator
 from ..errors import ConfigError
 from .base import ControllerPair, Layout, PairContext, SiteContext, SiteController
 from .registry import register
 from .task_space import SpaceOptions, task_space_pair
-
-if TYPE_CHECKING:  # the analysis package imports matplotlib: loaded only when a two-port is built
-    from ..analysis.twoport import TwoPort
 
 
 class WaveParams(SpaceOptions):
@@ -245,7 +244,13 @@ class WaveSlave(SiteController):
         xs += self.dt * w
 
 
-@register("wave_variables", WaveParams)
+def _linear(params: WaveParams, plant: tuple[float, float, float, float], T1: float,
+            T2: float) -> LinearTeleoperator:
+    """The registered linear model: :func:`two_port` on the plant (m_m, b_m, m_s, b_s)."""
+    return two_port(params, Plant(*plant), T1=T1, T2=T2)
+
+
+@register("wave_variables", WaveParams, linear=_linear)
 def build_wave(params: WaveParams, ctx: PairContext) -> ControllerPair:
     """Wave variables (Anderson–Spong scattering, Niemeyer–Slotine transform) with impedance b."""
     if params.space == "task":
@@ -279,86 +284,14 @@ class Plant:
     b_s: float
 
 
-def eliminate(a_ext: np.ndarray, a_int: np.ndarray) -> np.ndarray:
-    """Kernel (N, 2, 4) of the external variables from a linear system in external and internal
-    ones: ``a_ext @ [I1, I2, V1, V2] + a_int @ w = 0`` with a_ext (N, r, 4), a_int (N, r, r − 2).
-
-    The rows combining to zero on the internals are the left null space of a_int (its last two
-    left singular vectors), so the kernel is that null space times a_ext.
-    """
-    u, _, _ = np.linalg.svd(a_int)
-    null = np.conj(np.swapaxes(u[:, :, -2:], 1, 2))
-    return null @ a_ext
-
-
 def two_port(params: WaveParams, plant: Plant, T1: float = 0.0,
-             T2: float = 0.0) -> WaveTwoPort:
-    """Two-port of the wave-variable teleoperator on mass-damper plants, exact delays (s).
-
-    Variables [I1, I2, V1, V2] = [ẋ_m, −ẋ_s, f_h, f_env] (:mod:`teleop_sim.analysis.twoport`);
-    internal u_m, v_m, u_s, v_s, F_m, F_s and the decoded velocity W = ẋ_sd, eliminated from::
-
-        V1 = (m_m s + b_m + B_m) I1 + F_m        F_m = b I1 − sqrt(2b) v_m
-        u_m = sqrt(2b) I1 − v_m                  v_m = e^{−sT2} v_s,   u_s = e^{−sT1} u_m
-        F_s = (B_s + K_s/s)(W + I2)              b W = sqrt(2b) u_s − F_s
-        v_s = u_s − sqrt(2/b) F_s                V2 = F_s + (m_s s + b_s) I2
-    """
-    if T1 < 0 or T2 < 0:
-        raise ConfigError(f"delays T1 = {T1}, T2 = {T2} s; expected values >= 0")
-    b, r = params.b, math.sqrt(2.0 * params.b)
-
-    def kernel(s: np.ndarray) -> np.ndarray:
-        n = s.size
-        e1, e2 = np.exp(-s * T1), np.exp(-s * T2)
-        zc = params.B_s + params.K_s / s
-        ext = np.zeros((n, 9, 4), dtype=complex)
-        itl = np.zeros((n, 9, 7), dtype=complex)
-        # internal columns: u_m, v_m, u_s, v_s, F_m, F_s, W
-        ext[:, 0, 2], ext[:, 0, 0] = 1.0, -(plant.m_m * s + plant.b_m + params.B_m)
-        itl[:, 0, 4] = -1.0
-        itl[:, 1, 4], ext[:, 1, 0], itl[:, 1, 1] = 1.0, -b, r
-        itl[:, 2, 0], ext[:, 2, 0], itl[:, 2, 1] = 1.0, -r, 1.0
-        itl[:, 3, 1], itl[:, 3, 3] = 1.0, -e2
-        itl[:, 4, 2], itl[:, 4, 0] = 1.0, -e1
-        itl[:, 5, 5], itl[:, 5, 6], ext[:, 5, 1] = 1.0, -zc, -zc
-        itl[:, 6, 6], itl[:, 6, 2], itl[:, 6, 5] = b, -r, 1.0
-        itl[:, 7, 3], itl[:, 7, 2], itl[:, 7, 5] = 1.0, -1.0, 2.0 / r
-        ext[:, 8, 3], itl[:, 8, 5], ext[:, 8, 1] = 1.0, -1.0, -(plant.m_s * s + plant.b_s)
-        return eliminate(ext, itl)
-
-    values = dict(b=b, K_s=params.K_s, B_s=params.B_s, B_m=params.B_m, m_m=plant.m_m,
-                  b_m=plant.b_m, m_s=plant.m_s, b_s=plant.b_s, T1=T1, T2=T2)
-    return WaveTwoPort(values, kernel, T1, T2)
-
-
-@dataclass(frozen=True, eq=False)
-class WaveTwoPort:
-    """The wave teleoperator's two-port, with the sampling methods of
-    :class:`teleop_sim.analysis.model.LinearTeleoperator` (whose ``family`` list has no wave
-    entry, so it is not one)."""
-
-    params: dict
-    kernel_fn: object
-    T1: float
-    T2: float
-    family: str = "wave_variables"
-    label: str = "wave variables"
-
-    def two_port(self, w: np.ndarray) -> TwoPort:
-        """The two-port sampled at ``w`` (rad/s, 1-D, every ω > 0)."""
-        from ..analysis.twoport import TwoPort
-
-        wg = np.asarray(w, dtype=float)
-        return TwoPort(wg, self.kernel_fn(1j * wg))  # type: ignore[operator]
-
-    def hybrid(self, w: np.ndarray) -> np.ndarray:
-        """H(jω), (N, 2, 2): [f_h, −ẋ_s] = H [ẋ_m, f_env]."""
-        return self.two_port(w).hybrid()
-
-    def impedance(self, w: np.ndarray) -> np.ndarray:
-        """Z(jω), (N, 2, 2): [f_h, f_env] = Z [ẋ_m, −ẋ_s]."""
-        return self.two_port(w).impedance()
-
-    def scattering(self, w: np.ndarray, z0: float = 1.0) -> np.ndarray:
-        """S(jω) with reference impedance z0 (Yokokohji eqs 49-52)."""
-        return self.two_port(w).scattering(z0=z0)
+             T2: float = 0.0) -> LinearTeleoperator:
+    """Two-port of this family (joint space, 1-DOF) on mass-damper plants, exact delays (s):
+    :func:`teleop_sim.analysis.wave.wave_teleoperator`, the closed form of the wave transform
+    with this family's b, K_s, B_s, B_m (variables [I1, I2, V1, V2] = [ẋ_m, −ẋ_s, f_h, f_env])."""
+    if params.space != "joint":
+        raise ConfigError("the wave-variable two-port is the joint-space 1-DOF one; "
+                          f"found space = '{params.space}'")
+    return wave_teleoperator(b=params.b, K_s=params.K_s, B_s=params.B_s, B_m=params.B_m,
+                             m_m=plant.m_m, b_m=plant.b_m, m_s=plant.m_s, b_s=plant.b_s,
+                             T1=T1, T2=T2)

@@ -504,7 +504,15 @@ class YokokohjiPair(ControllerPair):
                         self.T2 if T2 is None else T2)
 
 
-@register("yokokohji", YokokohjiParams)
+def _linear(params: YokokohjiParams, plant: tuple[float, float, float, float], T1: float,
+            T2: float) -> LinearTeleoperator:
+    """The registered linear model: :func:`two_port` on the joint plant (m_m, b_m, m_s, b_s),
+    in the x = lever·q coordinate (masses and dampings divided by lever²)."""
+    lever2 = float(params.lever) ** 2
+    return two_port(params, ArmModel(*(v / lever2 for v in plant)), T1=T1, T2=T2)
+
+
+@register("yokokohji", YokokohjiParams, linear=_linear)
 def build_yokokohji(params: YokokohjiParams, ctx: PairContext) -> ControllerPair:
     """Yokokohji & Yoshikawa 1-DOF schemes: general form (5)-(6), ideal coupling (65)-(66), (70)."""
     for side in (ctx.master, ctx.slave):
