@@ -30,7 +30,14 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
-from pydantic import BaseModel, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    Field,
+    PrivateAttr,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from .channel import ChannelConfig
 from .config import ConfigModel
@@ -172,6 +179,20 @@ class AnalysisConfig(ConfigModel):
         return out
 
 
+class _Memo:
+    """A cache that takes no part in a Scenario's equality (two equal scenarios stay equal
+    whether or not one has validated its controller table yet)."""
+
+    def __init__(self) -> None:
+        self.source: object = None
+        self.params: Any = None
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, _Memo)
+
+    __hash__ = None  # type: ignore[assignment]
+
+
 class Scenario(ConfigModel):
     """A whole validated scenario. ``path`` is the file it came from (None if built in code)."""
 
@@ -190,6 +211,8 @@ class Scenario(ConfigModel):
 
     path: Path | None = Field(None, exclude=True)
     raw: dict[str, Any] = Field(default_factory=dict, exclude=True, repr=False)
+    # the [controller] table validated by its family's schema, once (controller_params)
+    _controller_memo: _Memo = PrivateAttr(default_factory=lambda: _Memo())
 
     @field_validator("controller")
     @classmethod
@@ -212,10 +235,16 @@ class Scenario(ConfigModel):
         return self.path.parent if self.path is not None else Path.cwd()
 
     def controller_params(self) -> BaseModel:
-        """The controller's validated parameter model (family schema)."""
-        from .controllers import registry
+        """The controller's validated parameter model (family schema), validated once: loading
+        validates it (:func:`scenario_from_dict`) and every later caller (the System, the
+        analysis) gets that same typed object."""
+        memo = self._controller_memo
+        if memo.source is not self.controller:
+            from .controllers import registry
 
-        return registry.validate(self.controller, file=str(self.path or "<scenario>"))
+            memo.params = registry.validate(self.controller, file=str(self.path or "<scenario>"))
+            memo.source = self.controller
+        return memo.params
 
 
 # --------------------------------------------------------------------------------------------

@@ -192,7 +192,8 @@ class System:
         )
         stage[0] = "controller"
         try:
-            pair = registry.build(scenario.controller, ctx, file=file)
+            # the typed parameters validated at loading (not re-validated here)
+            pair = registry.build(scenario.controller_params(), scenario.controller["kind"], ctx)
         except (ValueError, TypeError) as exc:
             if isinstance(exc, TeleopSimError):
                 raise

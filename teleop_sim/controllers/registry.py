@@ -103,7 +103,7 @@ def validate(controller: dict[str, Any], *, file: str) -> BaseModel:
         raise ScenarioError(text) from None
 
 
-def build(controller: dict[str, Any], ctx: PairContext, *,
-          file: str = "<scenario>") -> ControllerPair:
-    params = validate(controller, file=file)
-    return family(controller["kind"]).factory(params, ctx)
+def build(params: BaseModel, kind: str, ctx: PairContext) -> ControllerPair:
+    """The pair of family ``kind`` from its already validated ``params``
+    (:meth:`teleop_sim.scenario.Scenario.controller_params`: validated once, at loading)."""
+    return family(kind).factory(params, ctx)
