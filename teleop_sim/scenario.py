@@ -385,9 +385,9 @@ def _key_in_message(msg: str, model: type[BaseModel], loc: Sequence[Any],
     table = _model_at(model, loc) if loc else model
     names = set(table.model_fields) if table is not None else {
         k for k in table_input if isinstance(k, str)}
-    for word in re.findall(r"[A-Za-z_][A-Za-z0-9_]*", msg):
+    for word, index in re.findall(r"([A-Za-z_][A-Za-z0-9_]*)(\[\d+\])?", msg):
         if word in names and word not in ("path", "raw"):
-            return word
+            return word + index  # a per-joint entry is named with its index: K_m[1]
     return ""
 
 
@@ -405,7 +405,11 @@ def format_validation_error(exc: ValidationError, data: dict[str, Any], file: st
             field = _key_in_message(msg, model, loc, err["input"])
             if field:
                 key = ".".join(p for p in (key, field) if p)
-                err = {**err, "input": err["input"].get(field)}
+                name, _, index = field.partition("[")
+                found = err["input"].get(name)
+                if index and isinstance(found, list) and int(index[:-1]) < len(found):
+                    found = found[int(index[:-1])]
+                err = {**err, "input": found}
         key = key or "<table>"
         if etype == "extra_forbidden":
             parent = _model_at(model, loc[:-1])

@@ -25,7 +25,7 @@ import numpy as np
 from .channel import Link, build_channel
 from .channel.line import nominal_delay
 from .controllers import registry
-from .controllers.base import ChunkClock, ControllerPair, PairContext, SiteContext
+from .controllers.base import ChunkClock, ControllerPair, PairContext, ParamError, SiteContext
 from .divergence import ContactGuard, Limits, resolve_limits
 from .engine import Run
 from .errors import ConfigError, ModelError, ScenarioError, TeleopSimError
@@ -197,7 +197,9 @@ class System:
         except (ValueError, TypeError) as exc:
             if isinstance(exc, TeleopSimError):
                 raise
-            raise ScenarioError(str(exc), file=file, key="controller") from None
+            # a per-joint entry or a gain that does not fit the arm names its own key
+            key = "controller" + (f".{exc.key}" if isinstance(exc, ParamError) else "")
+            raise ScenarioError(str(exc), file=file, key=key) from None
         pair = wrap_pair(pair, m_view, s_view)  # refreshes the sensed views before each step
         pair.master.reset()
         pair.slave.reset()

@@ -27,3 +27,21 @@ def test_controller_table_is_validated_once_per_load(monkeypatch) -> None:
     # equality of scenarios does not depend on whether the table was read yet
     assert sc == teleop_sim.load_scenario("imaida_sim_case2",
                                           overrides=["scenario.duration=0.05"])
+
+
+def test_per_joint_gains_are_named_with_their_index(tmp_path) -> None:
+    """A bad entry of a per-joint gain names its own key (controller.K_m[1]), at loading; a
+    gain whose length does not fit the arm names the gain, at build (validate and run alike)."""
+    import pytest
+
+    from teleop_sim.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match=r"key 'controller\.K_m\[1\]': found -2\.0; "
+                                            r"expected: K_m\[1\] must be >= 0"):
+        teleop_sim.load_scenario("imaida_peg_case2", overrides=["controller.K_m=[1.0, -2.0]"])
+    with pytest.raises(ScenarioError, match=r"key 'controller\.D2_s\[0\]'.*finite"):
+        teleop_sim.load_scenario("imaida_peg_case2", overrides=["controller.D2_s=[nan, 1.0]"])
+    sc = teleop_sim.load_scenario("imaida_peg_case2", overrides=["controller.K_s=[1.0, 2.0, 3.0]"])
+    with pytest.raises(ScenarioError, match=r"key 'controller\.K_s': K_s = \[1\.0, 2\.0, 3\.0\] "
+                                            r"has 3 values; the arm has 2 joints"):
+        teleop_sim.System.build(sc)

@@ -91,7 +91,7 @@ def test_energy_packets_and_inner_traces_pass_through() -> None:
 
 
 def test_inner_table_is_validated_by_the_inner_schema() -> None:
-    with pytest.raises(ScenarioError, match=r"controller\.inner.*pd: K = -1.0: gains must be"):
+    with pytest.raises(ScenarioError, match=r"controller\.inner.*pd: K must be >= 0"):
         scenario_from_dict(_scenario({"kind": "tdpa", "inner": {"kind": "pd", "K": -1.0}}))
     with pytest.raises(ScenarioError, match=r"inner\.k_f.*greater than 0"):
         scenario_from_dict(_scenario({"kind": "tdpa", "inner": {

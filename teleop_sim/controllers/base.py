@@ -19,6 +19,7 @@ theory's x(t) = x(0) for t < 0).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -177,3 +178,43 @@ def wrapping_pair(inner: ControllerPair, master: SiteController,
             setattr(pair, attr, getattr(inner, attr))
     pair.inner = inner  # type: ignore[attr-defined]
     return pair
+
+
+# ----------------------------------------------------------------------------------------------
+# parameters given per joint
+
+
+class ParamError(ValueError):
+    """A controller parameter that does not fit: ``key`` names it inside ``[controller]``, with
+    the joint's index for a per-joint entry (``K_m[1]``); the message starts with that key, so a
+    schema check (a pydantic validator) and a build-time check (the arm's joint count) report
+    the same key (``controller.K_m[1]``)."""
+
+    def __init__(self, key: str, message: str) -> None:
+        super().__init__(f"{key} {message}")
+        self.key = key
+
+
+def joint_values(name: str, value: float | Sequence[float], n: int | None = None, *,
+                 minimum: float | None = 0.0, strict: bool = False) -> list[float]:
+    """A gain given once for every joint or as one value per joint, checked entry by entry.
+
+    Returns the per-joint values (n of them when ``n`` is given: a single value is repeated).
+    Raises :class:`ParamError` naming the entry (``K_m[1] must be >= 0``) for a non-finite value
+    or one below ``minimum`` (``strict``: at or below), and naming the gain when it has neither
+    one value nor n.
+    """
+    listed = isinstance(value, (list, tuple))
+    vals = [float(v) for v in value] if listed else [float(value)]  # type: ignore[union-attr]
+    for i, v in enumerate(vals):
+        key = f"{name}[{i}]" if listed else name
+        if not math.isfinite(v):
+            raise ParamError(key, "must be a finite number")
+        if minimum is not None and (v <= minimum if strict else v < minimum):
+            raise ParamError(key, f"must be {'>' if strict else '>='} {minimum:g}")
+    if n is not None and len(vals) != n:
+        if len(vals) != 1:
+            raise ParamError(name, f"= {list(vals)} has {len(vals)} values; the arm has {n} "
+                                   f"joints: give one value for all or {n}")
+        vals = vals * n
+    return vals

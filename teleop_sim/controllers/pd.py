@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field, model_validator
 
-from .base import ControllerPair, Layout, PairContext, SiteController
+from .base import ControllerPair, Layout, PairContext, SiteController, joint_values
 from .registry import register
 from .task_space import SpaceOptions, task_space_pair
 
@@ -52,29 +52,22 @@ class PDParams(SpaceOptions):
     def _nonnegative(self) -> PDParams:
         for name in ("K", "D1", "D2", "K_m", "K_s", "D1_m", "D1_s", "D2_m", "D2_s"):
             value = getattr(self, name)
-            values = value if isinstance(value, list) else [value]
-            if value is not None and any(v < 0 for v in values):
-                raise ValueError(f"{name} = {value}: gains must be >= 0")
+            if value is not None:
+                joint_values(name, value)  # every entry finite and >= 0, named K_m[1]
         return self
 
     def side_gains(self, n_joints: int) -> dict[str, np.ndarray]:
         """Per-joint gain arrays K_m, K_s, D1m, D1s, D2m, D2s (eq. 38 for the master)."""
         ratio = self.k / self.n
 
-        def arr(v: Gain) -> np.ndarray:
-            a = np.asarray(v, dtype=float).reshape(-1)
-            if a.size == 1:
-                return np.full(n_joints, float(a[0]))
-            if a.size != n_joints:
-                raise ValueError(f"gain {v} has {a.size} values; the arm has {n_joints} joints")
-            return a
+        def arr(name: str) -> np.ndarray:
+            return np.asarray(joint_values(name, getattr(self, name), n_joints))
 
         out = {}
-        for name, shared in (("K", self.K), ("D1", self.D1), ("D2", self.D2)):
-            slave = arr(getattr(self, name + "_s") if getattr(self, name + "_s") is not None
-                        else shared)
+        for name in ("K", "D1", "D2"):
+            slave = arr(name + "_s" if getattr(self, name + "_s") is not None else name)
             explicit_master = getattr(self, name + "_m")
-            master = arr(explicit_master) if explicit_master is not None else ratio * slave
+            master = arr(name + "_m") if explicit_master is not None else ratio * slave
             out[name + "_m"] = master
             out[name + "_s"] = slave
         return out
