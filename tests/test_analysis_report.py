@@ -10,12 +10,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-from teleop_sim.analysis import (
+from teleop_sim.core.analysis import (
     TABLE2_COMMON,
     TABLE2_STABLE,
     Impedance,
     analyze_linear,
-    analyze_scenario,
     cho_park,
     delgado_mu_test,
     delgado_scheme,
@@ -23,9 +22,9 @@ from teleop_sim.analysis import (
     imaida_pd,
     yokokohji_scheme,
 )
-from teleop_sim.analysis.scenario_map import model_from_scenario
-from teleop_sim.errors import ConfigError
-from teleop_sim.scenario import load_scenario, scenario_from_dict
+from teleop_sim.core.errors import ConfigError
+from teleop_sim.core.scenario import load_scenario, scenario_from_dict
+from teleop_sim.engine.linear_model import analyze_scenario, model_from_scenario
 
 BASE: dict[str, Any] = {
     "scenario": {"name": "analysis_test", "duration": 1.0},
@@ -103,7 +102,7 @@ def test_shipped_imaida_scenario():
 
 
 def _cho_park_reference(params, plant, T1, T2):
-    """Cho & Park's two-port written out independently of teleop_sim.analysis.cho_park (kept
+    """Cho & Park's two-port written out independently of teleop_sim.core.analysis.cho_park (kept
     here on purpose: a second derivation is a test, not package code). m', b' the real plant,
     m, b the controller's model, r = m/m̄, e1 = e^{−sT1}, e2 = e^{−sT2}::
 
@@ -112,7 +111,7 @@ def _cho_park_reference(params, plant, T1, T2):
             − m_s k_p e1 [(b̄_s/m̄_s − b̄_m/m̄_m) + (k̄_s/m̄_s − k̄_m/m̄_m)/s] I1
             − (m_s/m̄_m) k_p e1 V1 + (r_s + (m_s/m̄_m) k_p k_f e1 e2) V2 = 0
     """
-    from teleop_sim.analysis.model import LinearTeleoperator
+    from teleop_sim.core.analysis.model import LinearTeleoperator
 
     mi, si = params.master_impedance, params.slave_impedance
     mm_r, bm_r, ms_r, bs_r = plant
@@ -223,7 +222,7 @@ def test_analyze_linear_rejects_non_models():
 def test_every_family_registers_its_linear_model_or_why_not():
     # `analyze` reads the family's registered model (register(..., linear=...)); a family
     # without one must say why (register(..., linear_refusal=...)), and that text is the error.
-    from teleop_sim.controllers.registry import list_controllers
+    from teleop_sim.core.controllers.registry import list_controllers
 
     fams = list_controllers()
     assert {f.kind for f in fams if f.linear is not None} == {

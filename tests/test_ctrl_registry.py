@@ -5,7 +5,7 @@ per run)."""
 from __future__ import annotations
 
 import teleop_sim
-from teleop_sim.controllers import registry
+from teleop_sim.core.controllers import registry
 
 
 def test_controller_table_is_validated_once_per_load(monkeypatch) -> None:
@@ -34,7 +34,7 @@ def test_per_joint_gains_are_named_with_their_index(tmp_path) -> None:
     gain whose length does not fit the arm names the gain, at build (validate and run alike)."""
     import pytest
 
-    from teleop_sim.errors import ScenarioError
+    from teleop_sim.core.errors import ScenarioError
 
     with pytest.raises(ScenarioError, match=r"key 'controller\.K_m\[1\]': found -2\.0; "
                                             r"expected: K_m\[1\] must be >= 0"):
