@@ -121,7 +121,7 @@ def test_diverging_and_failing_points_are_recorded(base_file: Path) -> None:
     assert div["growth_ratio"] == math.inf
     for key in ((1000.0, -1.0), (1e-6, -1.0)):
         err = by[key]
-        assert err["status"] == "error" and "K = -1.0" in err["message"]
+        assert err["status"] == "error" and "controller.K': found -1.0" in err["message"]
         assert err["stable"] is None and err["diverged"] is None
     counts = res.counts()
     assert {k: counts[k] for k in ("points", "done", "ok", "diverged", "error")} == {
