@@ -35,7 +35,13 @@ import numpy as np
 from teleop_sim.core.arms import ArmInfo, load_arm_spec
 from teleop_sim.core.channel.line import nominal_delay
 from teleop_sim.core.controllers import registry
-from teleop_sim.core.controllers.base import ChunkClock, PairContext, SiteContext, SiteController
+from teleop_sim.core.controllers.base import (
+    ChunkClock,
+    PairContext,
+    ParamError,
+    SiteContext,
+    SiteController,
+)
 from teleop_sim.core.errors import ConfigError, ModelError, ScenarioError, TeleopSimError
 from teleop_sim.core.operator import Operator
 from teleop_sim.core.scenario import Scenario
@@ -286,11 +292,14 @@ class SiteSystem:
         )
         stage[0] = "controller"
         try:
-            pair = registry.build(scenario.controller, ctx, file=file)
+            # the typed parameters validated at loading (not re-validated here)
+            pair = registry.build(scenario.controller_params(), scenario.controller["kind"], ctx)
         except (ValueError, TypeError) as exc:
             if isinstance(exc, TeleopSimError):
                 raise
-            raise ScenarioError(str(exc), file=file, key="controller") from None
+            # a per-joint entry or a gain that does not fit the arm names its own key
+            key = "controller" + (f".{exc.key}" if isinstance(exc, ParamError) else "")
+            raise ScenarioError(str(exc), file=file, key=key) from None
         pair = wrap_pair(pair, m_view, s_view)
         pair.master.reset()
         pair.slave.reset()
