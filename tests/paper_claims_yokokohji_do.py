@@ -205,7 +205,7 @@ def test_yokokohji_task1_conventional_slave_overshoots_the_master() -> None:
     # that of the master arm when the conventional force-reflecting servo type is applied"; with
     # the proposed schemes "position responses of the master and slave arms are almost equal".
     # Overshoot = how far the slave's extreme of each LED move passes the master's. Measured:
-    # conventional 15.3 mrad (4.6 mm at the tip), κ = 0 6e-6 rad and κ = 0.8 0 rad. Required:
+    # conventional 11.6 mrad (3.5 mm at the tip), κ = 0 and κ = 0.8 below 1e-5 rad. Required:
     # conventional above 3 mrad (1 mm) and at least 10× each proposed run's.
     conv = _overshoot_beyond_master(_task("task1_free", "conventional"))
     assert conv > 3e-3
@@ -215,7 +215,7 @@ def test_yokokohji_task1_conventional_slave_overshoots_the_master() -> None:
 
 def test_yokokohji_task1_positions_almost_equal_with_the_proposed_scheme() -> None:
     # "almost equal ... irrespective of the value of κ": max |x_m − x_s| of both proposed runs at
-    # most 1/20 of the conventional's (measured 3.2e-5 and 2.8e-5 m vs 5.0e-3 m: 1/150).
+    # most 1/20 of the conventional's (measured 3.4e-5 and 2.8e-5 m vs 4.5e-3 m: 1/130).
     conv = _task("task1_free", "conventional").metrics["max_position_error_task"]
     for scheme in ("kappa0", "kappa08"):
         assert _task("task1_free", scheme).metrics["max_position_error_task"] < conv / 20, scheme
@@ -244,8 +244,8 @@ def test_yokokohji_task1_kappa0_feels_twice_the_arm_inertia() -> None:
 def test_yokokohji_task1_kappa08_lightens_the_master() -> None:
     # "by canceling the dynamics of the two arms with κ = 0.8, the force at the master side
     # becomes smaller": the RMS operator force of every LED move is smaller than with κ = 0
-    # (measured 0.37 / 0.74, 0.62 / 1.34, 0.38 / 0.85 N·m at the elbow), and the felt inertia
-    # is far below κ = 0's: ideally 2(1 − κ)M̄ = 2.42 kg vs 12.08 kg; measured 2.57 kg (the
+    # (measured 0.31 / 0.64, 0.51 / 1.15, 0.31 / 0.68 N·m at the elbow), and the felt inertia
+    # is far below κ = 0's: ideally 2(1 − κ)M̄ = 2.42 kg vs 12.08 kg; measured 2.63 kg (the
     # filtered acceleration lags; its least-squares mass is not the ideal one) vs 12.08 kg.
     # Required: below a third of κ = 0's.
     k0, k8 = _task("task1_free", "kappa0"), _task("task1_free", "kappa08")
