@@ -144,29 +144,48 @@ def test_yokokohji_fig8_case3_lowers_the_actuator_inputs() -> None:
 def test_yokokohji_fig8_case3_is_the_intervening_impedance() -> None:
     # Case 3 realizes (68) f_m − f_s = m̂ ẍ_ms + b̂ ẋ_ms + ĉ x_ms with m̂ = 2 kg, b̂ = 1 N·s/m,
     # ĉ = 0, and (69) ë + k1 ė + k2 e = λ f_ms (k1 = 8, k2 = 70, λ = 0.21). Least squares of
-    # f_m − f_s on (ẍ_ms, ẋ_ms). At 1 ms: m̂ = 2.005 kg (5 %), while b̂ = 0.758 N·s/m carries a
-    # first-order bias: both sides act on ẍ and f of the previous physics step, a lag of Δt on
-    # the m̂ẍ term that the fit (b̂ẋ is 25× smaller than m̂ẍ at 2 Hz) reads as damping. So b̂ is
-    # checked where it converges: the same file at Δt/10 gives b̂ = 0.976 (5 %; m̂ 2.000: 1 %),
-    # and the bias must scale with Δt — (1 − b̂(1 ms)) / (1 − b̂(0.1 ms)) = 10 within 20 %
-    # (measured 9.94); an O(1) error or one of another order would miss this. (69) residual:
-    # measured 0.004 against max|λ f_ms| = 1.54 N/kg; bound 2 %.
-    def fit(r: Result) -> tuple[float, float]:
+    # f_m − f_s on (ẍ_ms, ẋ_ms). At 1 ms: m̂ = 2.005 kg (5 %), while b̂ = 0.758 N·s/m: adding
+    # (70) and (71) to the arms' dynamics gives, exactly, f_m − f_s = m̂ ẍ_ms + b̂ ẋ_ms +
+    # (2m − m̂)(ẍ_ms − ẍ̃_ms), with ẍ̃ the accelerations the controllers used (the previous
+    # physics step's; the step's own depends on the torque being computed) and m = 6 kg: both
+    # arms' inertia is cancelled with a one-step-old acceleration. The fit reads that term,
+    # ≈ (2m − m̂) Δt x⃛_ms, as damping (for a periodic motion x⃛ projects on ẋ with
+    # −‖ẍ‖²/‖ẋ‖²): asserted, the fit equals (m̂, b̂) plus the least squares of that term to
+    # 1e-9 (measured 1e-14: nothing else biases it). So b̂ converges as Δt → 0 only: the same
+    # file at Δt/20 (the convergence tests' reference, 50 µs) gives b̂ = 0.988 (3 %, their
+    # tolerance; m̂ 2.000: 1 %), and the bias scales with Δt — (1 − b̂(Δt)) / (1 − b̂(Δt/20))
+    # = 20 within 20 % (measured 19.8); an O(1) error or one of another order would miss this.
+    # (69) residual: measured 0.004 against max|λ f_ms| = 1.54 N/kg; bound 2 %.
+    s = load_scenario(REPO / "scenarios" / "yokokohji_fig8_case3.toml")
+    m_hat, b_hat = s.controller["scheme"]["m_hat"], s.controller["scheme"]["b_hat"]
+    m = s.master.params["mass"]
+
+    def signals(r: Result) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         a = 0.5 * (r["master.qdd"][:, 0] + r["slave.qdd"][:, 0])
+        used = 0.5 * (r["master.ctrl.xdd"] + r["slave.ctrl.xdd"])
         v = 0.5 * (r["master.qd"][:, 0] + r["slave.qd"][:, 0])
         df = r["master.f"][:, 0] - r["slave.f"][:, 0]
-        (m, b), *_ = np.linalg.lstsq(np.stack([a, v], 1), df, rcond=None)
-        return float(m), float(b)
+        return a, used, v, df
+
+    def fit(r: Result) -> tuple[float, float]:
+        a, _, v, df = signals(r)
+        (mf, bf), *_ = np.linalg.lstsq(np.stack([a, v], 1), df, rcond=None)
+        return float(mf), float(bf)
 
     r = _fig8(3)
-    m_hat, b_hat = fit(r)
-    fine = load_scenario(REPO / "scenarios" / "yokokohji_fig8_case3.toml")
-    meta = fine.scenario.model_copy(update={"control_period": 1e-4, "physics_timestep": 1e-4})
-    m_fine, b_fine = fit(run(fine.model_copy(update={"scenario": meta})))
-    assert m_hat == pytest.approx(2.0, rel=0.05)
+    m_fit, b_fit = fit(r)
+    a, used, v, _ = signals(r)
+    np.testing.assert_array_equal(used[1:], a[:-1])  # the controllers' ẍ is one step old
+    lag = (2.0 * m - m_hat) * (a - used)
+    (dm, db), *_ = np.linalg.lstsq(np.stack([a, v], 1), lag, rcond=None)
+    assert m_fit == pytest.approx(m_hat + dm, abs=1e-9)
+    assert b_fit == pytest.approx(b_hat + db, abs=1e-9)
+    meta = s.scenario.model_copy(update={"control_period": 5e-5, "physics_timestep": 5e-5})
+    m_fine, b_fine = fit(run(s.model_copy(update={"scenario": meta})))
+    assert m_fit == pytest.approx(2.0, rel=0.05)
     assert m_fine == pytest.approx(2.0, rel=0.01)
-    assert b_fine == pytest.approx(1.0, rel=0.05)
-    assert (1.0 - b_hat) / (1.0 - b_fine) == pytest.approx(10.0, rel=0.2)
+    assert b_fine == pytest.approx(1.0, rel=0.03)
+    assert (1.0 - b_fit) / (1.0 - b_fine) == pytest.approx(20.0, rel=0.2)
     e = r["master.q"][:, 0] - r["slave.q"][:, 0]
     ed = r["master.qd"][:, 0] - r["slave.qd"][:, 0]
     edd = r["master.qdd"][:, 0] - r["slave.qdd"][:, 0]

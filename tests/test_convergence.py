@@ -86,23 +86,37 @@ DELGADO = [
 
 # The one asserted quantity that does not come within 3 %, checked for what it is instead:
 # case 2's x_m − x_s (0 in continuous time) holding the ×100 object (300 kg: the arms move
-# 2 mm while the forces are ~100× case 2's) is 2.0e-4 m at 1 ms and 1.0e-5 m at 50 µs, 10 %
-# and 0.5 % of the stroke: first order in Δt, from the force sensor's physics step that no
-# exchange can remove. Asserted: the ratio of the two residuals is 20 (±20 %), i.e. the error
-# goes to zero linearly (it was 15 % of the stroke with a one-tick zero delay).
+# 2 mm while the forces are ~100× case 2's) is 2.0e-4 m at 1 ms and 9.9e-6 m at 50 µs, 10 %
+# and 0.5 % of the stroke. Its cause, exactly (test_fig8_case2_residual_is_the_force_sample_lag):
+# subtracting (66) from (65) with the arms' dynamics leaves ë + k1 ė + k2 e = (2/m)(f_ms − f̃_ms),
+# where f̃_ms is the force the controllers used (the sensors' reading, one physics step old: MuJoCo
+# computes interaction forces in the acceleration stage of the step they act in) and f_ms the force
+# during the step; the accelerations' lag cancels between the two sides. The force during tick k
+# depends on the torque computed from the reading, so a sampled controller cannot have it:
+# f_ms − f̃_ms = Δt ḟ_ms + O(Δt²), first order, 100× larger with the ×100 object. Asserted: the
+# ratio of the two residuals is 20 (±20 %), i.e. the error goes to zero linearly.
 FIRST_ORDER_ONLY = {("yokokohji_fig8_case2", 100.0, "max_position_error")}
 
-# Known deviation, not from the exchange (a one-tick zero delay gives the same): task 2 with
-# κ = 0.8 holds the rigid plate steadily at 3 N·m at 1.68 ms, but at Δt/20 (84 µs, physics
-# 21 µs) the contact chatters — slave force 0 to 850 N, std 38-49 N over 1.5-3 s, mean 3.3 N·m
-# over 2-3 s (+10 %). The κM̄ẍ_ms term acts on a filtered backward difference of the velocity,
-# whose per-tick jumps at the plate grow as the tick shrinks.
-KNOWN = {("yokokohji_task2_plate_kappa08", 1.0): "κ = 0.8 chatters on the rigid plate at Δt/20"}
+# Known deviation, not from the exchange (a one-tick zero delay gives the same) nor from the
+# physics (test_task2_plate_converges_in_the_physics_step): task 2 with κ = 0.8 holds the rigid
+# plate steadily at the paper's 1.68 ms sampling, but sampled faster it bounces off the plate
+# (test_task2_kappa08_bounces_when_sampled_faster): at Δt/20 (84 µs, physics 21 µs) the slave force
+# goes 0 to 4800 N, off the plate in 99 % of the ticks over 1.5-3 s. The scheme feeds κM̄ẍ_ms back
+# through a 19.8 Hz filter of the differentiated velocity: after an impact the filter keeps
+# commanding the impact's deceleration for ~1/(2π·19.8 Hz) = 8 ms, which throws the arms back off
+# the plate (positive acceleration feedback of gain κ). κ = 0.4, a 5 Hz filter or the paper's
+# 1.68 ms hold the plate; the paper itself found κ = 0.8 "the actual upper bound ... due to the
+# delay of acceleration signals". A sampled-data controller is not the same law at another period,
+# so this file's Δt → 0 limit is not its 1.68 ms behaviour.
+KNOWN = {("yokokohji_task2_plate_kappa08", 1.0): "κ = 0.8 bounces on the rigid plate at Δt/20"}
 
 
-def _variant(s: Scenario, div: int, scale: float, duration: float | None) -> Scenario:
+def _variant(s: Scenario, div: int, scale: float, duration: float | None, *,
+             control: bool = True) -> Scenario:
+    """The scenario with its physics step (and, if ``control``, its control period) / div, the
+    environment's mass, damping and stiffness × scale, cut to ``duration`` s (None: whole)."""
     meta = s.scenario.model_copy(update={
-        "control_period": s.scenario.control_period / div,
+        "control_period": s.scenario.control_period / (div if control else 1),
         "physics_timestep": s.scenario.physics_timestep / div,
         **({} if duration is None else {"duration": duration})})
     update: dict = {"scenario": meta}
@@ -170,6 +184,13 @@ def test_zero_delay_scenario_converges(name: str, scale: float, duration: float 
     assert s.channel.forward.delay == s.channel.backward.delay == 0.0
     coarse = run(_variant(s, 1, scale, duration))
     fine = run(_variant(s, 20, scale, duration))
+    problems = _compare(s, name, scale, duration, coarse, fine)
+    assert not problems, "\n".join(problems)
+
+
+def _compare(s: Scenario, name: str, scale: float, duration: float | None, coarse: Result,
+             fine: Result) -> list[str]:
+    """The asserted quantities (module docstring) that differ by more than 3 %."""
     assert coarse.completed and fine.completed
     quantities = _quantities(s, name, duration)
     assert quantities, "nothing to compare"
@@ -185,7 +206,7 @@ def test_zero_delay_scenario_converges(name: str, scale: float, duration: float 
             of = "the value" if relative else "full scale"
             problems.append(f"{q.text}: {a:.6g} at Δt, {b:.6g} at Δt/20 "
                             f"({abs(a - b) / ref:.1%} of {of})")
-    assert not problems, "\n".join(problems)
+    return problems
 
 
 def test_every_shipped_zero_delay_scenario_is_covered() -> None:
@@ -197,3 +218,79 @@ def test_every_shipped_zero_delay_scenario_is_covered() -> None:
             shipped.add(path.stem)
     covered = {n for n, _, _ in FIG8 + TASKS + DELGADO}
     assert shipped == covered
+
+
+@pytest.mark.parametrize("scale", [1.0, 100.0])
+def test_fig8_case2_residual_is_the_force_sample_lag(scale: float) -> None:
+    # FIRST_ORDER_ONLY's cause, as an identity on the 1 ms run: with e = x_m − x_s, (65) − (66)
+    # and the arms' dynamics give ë + k1 ė + k2 e = (2/m)(f_ms − f̃_ms), f_ms = (f_m + f_s)/2 the
+    # forces during each physics step (recorded master.f, slave.f) and f̃_ms what the controllers
+    # used (their traces ctrl.f: the same forces one step earlier). Measured to 4e-15 of the
+    # forcing, so nothing else (exchange, accelerations, integration) opens the error; bound
+    # 1e-9 of the forcing's peak (round-off). And that forcing is first order: its peak is
+    # (2/m) max|Δf| with Δf the tick-to-tick change of f_ms.
+    s = load_scenario(REPO / "scenarios" / "yokokohji_fig8_case2.toml")
+    scheme = s.controller["scheme"]
+    k1, k2, m = scheme["k1"], scheme["k2"], s.master.params["mass"]
+    assert s.slave.params["mass"] == m  # (65)-(66) with m_m = m_s
+    r = run(_variant(s, 1, scale, None))
+    a = r.arrays
+    e = a["master.q"][:, 0] - a["slave.q"][:, 0]
+    ed = a["master.qd"][:, 0] - a["slave.qd"][:, 0]
+    edd = a["master.qdd"][:, 0] - a["slave.qdd"][:, 0]
+    f_ms = 0.5 * (a["master.f"][:, 0] + a["slave.f"][:, 0])
+    used = 0.5 * (a["master.ctrl.f"] + a["slave.ctrl.f"])
+    np.testing.assert_array_equal(used[1:], f_ms[:-1])  # the reading is one step old
+    forcing = (2.0 / m) * (f_ms - used)
+    residual = edd + k1 * ed + k2 * e - forcing
+    assert np.max(np.abs(residual)) <= 1e-9 * np.max(np.abs(forcing))
+    assert np.max(np.abs(e)) > 1e-5  # and it is what the claim measures (1.2e-4 / 2.0e-4 m)
+
+
+TASK2 = ("yokokohji_task2_plate_conventional", "yokokohji_task2_plate_kappa08")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", TASK2)
+def test_task2_plate_converges_in_the_physics_step(name: str) -> None:
+    # The physics of the rigid-plate task converges: the paper's 1.68 ms sampling kept, the
+    # physics step 0.42 ms → 21 µs, the file's asserted quantities over the first 3 s (approach,
+    # impact, steady push) within 3 % by the same rules as above. Measured: max(slave.q) 0.15010
+    # / 0.15024 rad, f_s 3.0000 / 3.0000 N·m, max error 1.83 / 2.65 mrad (κ = 0.8; 0.55 % of full
+    # scale, the impact transient) and 25.0006 / 25.0006 mrad (conventional).
+    s = load_scenario(REPO / "scenarios" / f"{name}.toml")
+    coarse = run(_variant(s, 1, 1.0, 3.0, control=False))
+    fine = run(_variant(s, 20, 1.0, 3.0, control=False))
+    problems = _compare(s, name, 1.0, 3.0, coarse, fine)
+    assert not problems, "\n".join(problems)
+
+
+def _off_plate(r: Result, t0: float = 1.5, t1: float = 3.0) -> float:
+    """Fraction of the ticks in [t0, t1] s of the steady push with no contact force."""
+    t = r.arrays["t"]
+    w = (t >= t0) & (t <= t1)
+    return float(np.mean(np.linalg.norm(r.arrays["slave.f"][w], axis=1) == 0.0))
+
+
+@pytest.mark.slow
+def test_task2_kappa08_bounces_when_sampled_faster() -> None:
+    # KNOWN, measured (3 s runs, physics 0.42 ms): at the paper's 1.68 ms κ = 0.8 keeps contact
+    # through the push (never off the plate over 1.5-3 s); sampled at 0.84 ms it bounces, off
+    # the plate in 98.6 % of those ticks (peaks to 3000 N), while at 0.84 ms κ = 0.4 and a 5 Hz
+    # acceleration filter hold it (never off): the acceleration feedback of gain κ through the
+    # 19.8 Hz filter, not the contact. Bounds: 0 ticks off for a held contact; > 50 % for the
+    # bouncing one (a contact lost most of the time, not a flicker).
+    s = load_scenario(REPO / "scenarios" / "yokokohji_task2_plate_kappa08.toml")
+
+    def at(period: float, **scheme: float) -> Result:
+        c = {**s.controller, "scheme": {**s.controller["scheme"], **scheme}}
+        if "cutoff" in scheme:
+            c["scheme"].pop("cutoff")
+            c["acceleration"] = {**c["acceleration"], "cutoff": scheme["cutoff"]}
+        meta = s.scenario.model_copy(update={"control_period": period, "duration": 3.0})
+        return run(s.model_copy(update={"scenario": meta, "controller": c}))
+
+    assert _off_plate(at(0.00168)) == 0.0
+    assert _off_plate(at(0.00084)) > 0.5
+    assert _off_plate(at(0.00084, kappa=0.4)) == 0.0
+    assert _off_plate(at(0.00084, cutoff=5.0)) == 0.0
