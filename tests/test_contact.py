@@ -10,6 +10,7 @@
   peak is the wall's own spring-damper force, the same at every physics step, and the sensor
   never reads zero while the wall's spring-damper pushes.
 - Default placements: ``elastic_wall`` touches linear_1dof's default tool at q = 0.
+- A rigid impact (Yokokohji task 2's plate) stops the tool inelastically at any physics step.
 
 Contact ticks are found geometrically (the tool within 0.2 mm of an environment surface, from
 the recorded positions and the environment's own geometry), not from the force, so a force that
@@ -279,3 +280,25 @@ def test_elastic_wall_default_face_touches_the_default_probe() -> None:
     assert np.linalg.norm(world.slave.force_world()) < 1e-6
     dist = [d.contact[i].dist for i in range(d.ncon)]
     assert dist and min(dist) == pytest.approx(0.0, abs=1e-6)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scheme", ["conventional", "kappa08"])
+def test_rigid_plate_impact_is_inelastic_at_any_physics_step(scheme: str) -> None:
+    # Yokokohji task 2: the slave reaches the rigid plate at 47 mm/s. Its sensed impact peak is
+    # one 1.68 ms sample of a ~2 ms contact pulse (350 N conventional, 496 N κ = 0.8 at the
+    # file's 0.42 ms physics; 132 / 521 N at 21 µs: where the sample falls), not a converging
+    # quantity; the momentum exchange is. Measured speed when the force drops below 1 N again:
+    # 3.6 / 5.6 mm/s (conventional, 0.42 ms / 21 µs) and 4.0 / 5.3 mm/s (κ = 0.8): the plate
+    # stops the tip. Bound: below 20 % of the approach speed (an elastic bounce would give 100 %),
+    # and the approach speed itself the script's 5 cm/s within 10 %.
+    for step in (0.00042, 0.000021):
+        r = run(load_scenario(REPO / "scenarios" / f"yokokohji_task2_plate_{scheme}.toml",
+                              overrides=["scenario.duration=1.5",
+                                         f"scenario.physics_timestep={step}"]))
+        f = np.linalg.norm(r.arrays["slave.f"], axis=1)
+        k0 = int(np.flatnonzero(f > 1.0)[0])
+        k1 = k0 + int(np.argmax(f[k0:] < 1.0))
+        v = np.linalg.norm(r.arrays["slave.xd"], axis=1)
+        assert v[k0 - 1] == pytest.approx(0.05, rel=0.1)
+        assert v[k1] < 0.2 * v[k0 - 1], step
