@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -302,6 +303,32 @@ def test_killing_the_master_ends_the_server_cleanly_with_its_data(tmp_path):
     assert got["slave.q"].shape == (n, 1) and "master.q" not in got.arrays
 
 
+def test_ctrl_c_on_the_master_ends_both_sides_and_writes_the_merged_run(tmp_path):
+    """SIGINT to the master 2 s into a 20 s run: both sites stop (the master's ``finish``
+    ends the slave's run), the master writes the merged record marked interrupted, exit 130;
+    the server's session ends without a fault (exit 0)."""
+    server, port = start_server()
+    out = tmp_path / "out"
+    master = subprocess.Popen(cli("run", "imaida_sim_case2", "--set", "scenario.duration=20",
+                                  "--remote", f"udp://127.0.0.1:{port}", "--out", str(out),
+                                  "--quiet"),
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wait_for_session(server)
+    time.sleep(2.3)
+    master.send_signal(signal.SIGINT)
+    _, err = master.communicate(timeout=60)
+    assert master.returncode == 130, err
+    server.communicate(timeout=60)
+    assert server.returncode == 0
+    summary = json.loads((out / "imaida_sim_case2" / "metrics.json").read_text())
+    assert summary["interrupted"] and not summary["completed"]
+    assert "fault" not in summary["transport"]
+    got = teleop_sim.load_run(out / "imaida_sim_case2")
+    n = got["t"].shape[0]
+    assert 500 < n < 19000
+    assert got["master.q"].shape == (n, 1) and got["slave.q"].shape == (n, 1)
+
+
 def test_a_bad_scenario_or_address_is_refused_with_exit_2(tmp_path):
     bad = tmp_path / "bad.toml"
     text = (Path(teleop_sim.__file__).parent.parent / "scenarios" / "imaida_sim_case2.toml")
@@ -309,6 +336,8 @@ def test_a_bad_scenario_or_address_is_refused_with_exit_2(tmp_path):
     for args in (["run", str(bad), "--remote", "local"],
                  ["run", "imaida_sim_case2", "--remote", "tcp://x:1"],
                  ["run", "imaida_peg_case2", "--remote", "local"],  # vision
+                 ["run", "imaida_sim_case2", "--remote", "local", "--rerun", "save"],
+                 ["run", "imaida_sim_case2", "--remote", "local", "--timeout", "-1"],
                  ["serve", "--bind", "0.0.0.0", "--once"]):
         proc = subprocess.run(cli(*args), capture_output=True, text=True, timeout=60)
         assert proc.returncode == 2, (args, proc.stderr)

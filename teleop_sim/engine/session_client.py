@@ -236,7 +236,14 @@ def run_command(args, scenarios: list) -> int:
     from teleop_sim.engine.outputs import write_atomic
 
     out_root = Path(args.out)
-    timeout = args.timeout if getattr(args, "timeout", None) else DEFAULT_TIMEOUT
+    timeout = DEFAULT_TIMEOUT if getattr(args, "timeout", None) is None else args.timeout
+    if not (timeout > 0 and timeout < 1e6):
+        raise TeleopSimError(f"--timeout {args.timeout}: expected a watchdog of seconds > 0")
+    if getattr(args, "rerun", None) not in (None, "off"):
+        raise TeleopSimError(f"--rerun {args.rerun} with --remote: found a Rerun recording "
+                             "asked of a split run, whose two sites have no common 3D world; "
+                             "expected --rerun off (the record is written as for any run: "
+                             "`teleop-sim plot OUT/<name>` draws it)")
     code = 0
     summaries = []
     with catch_signals() as stop:

@@ -232,6 +232,8 @@ def serve(*, bind: str, port: int, out: str | None, once: bool, timeout: float |
             f"--bind {bind}: found a non-loopback address; binding it lets every host that "
             "can reach it start sessions (run scenarios here, send packets to this port) — "
             "expected 127.0.0.1, or add --allow-remote to confirm")
+    if timeout is not None and not 0 < timeout < 1e6:
+        raise TeleopSimError(f"--timeout {timeout}: expected a watchdog of seconds > 0")
     out_dir = Path(out) if out is not None else None
     if out_dir is not None:
         try:
