@@ -57,7 +57,7 @@ from teleop_sim.core.config import ConfigModel
 from teleop_sim.core.controllers.base import ControllerPair, SiteController
 from teleop_sim.core.errors import ConfigError
 
-BLOCK = 1024  # ticks of noise drawn at once (~1 µs a tick instead of ~1 µs a draw)
+BLOCK = 1024  # ticks of noise drawn at once: one generator call per block, not per draw
 _SEED_TAG = 0x5E45  # separates the sensors' streams from the channel's
 
 

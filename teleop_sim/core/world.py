@@ -110,7 +110,8 @@ class ArmView:
         self._jac_local = np.zeros((3, self.n))
         # The interaction force in world axes is the linear part of cfrc_int of the sensor's
         # body (MuJoCo's force sensor is that force rotated into the site frame); a view of it
-        # costs nothing per tick (rotating the sensor reading back cost ~0.7 µs per read).
+        # costs nothing per tick, where rotating the sensor reading back would cost a matrix
+        # product per read.
         sensor_body = int(model.site_bodyid[self.sensor_site])
         self._force_world = data.cfrc_int[sensor_body, 3:6]
 

@@ -408,7 +408,7 @@ class TaskRunner:
 
     def _advance(self, k: int, perception) -> None:
         # runs every tick: the time signals (the common guards) and the comparison are inlined
-        # (each method call costs ~0.07 µs)
+        # rather than one method call per guard
         for g in self._current.guards:
             src = g.source
             if src == 0:
