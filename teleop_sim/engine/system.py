@@ -27,7 +27,13 @@ from teleop_sim.core.channel import Link, build_channel
 from teleop_sim.core.channel.exchange import with_same_tick_links
 from teleop_sim.core.channel.line import nominal_delay
 from teleop_sim.core.controllers import registry
-from teleop_sim.core.controllers.base import ChunkClock, ControllerPair, PairContext, SiteContext
+from teleop_sim.core.controllers.base import (
+    ChunkClock,
+    ControllerPair,
+    PairContext,
+    ParamError,
+    SiteContext,
+)
 from teleop_sim.core.errors import ConfigError, ModelError, ScenarioError, TeleopSimError
 from teleop_sim.core.operator import Operator, profile_values
 from teleop_sim.core.scenario import Scenario
@@ -193,11 +199,14 @@ class System:
         )
         stage[0] = "controller"
         try:
-            pair = registry.build(scenario.controller, ctx, file=file)
+            # the typed parameters validated at loading (not re-validated here)
+            pair = registry.build(scenario.controller_params(), scenario.controller["kind"], ctx)
         except (ValueError, TypeError) as exc:
             if isinstance(exc, TeleopSimError):
                 raise
-            raise ScenarioError(str(exc), file=file, key="controller") from None
+            # a per-joint entry or a gain that does not fit the arm names its own key
+            key = "controller" + (f".{exc.key}" if isinstance(exc, ParamError) else "")
+            raise ScenarioError(str(exc), file=file, key=key) from None
         pair = wrap_pair(pair, m_view, s_view)  # refreshes the sensed views before each step
         pair.master.reset()
         pair.slave.reset()
@@ -238,16 +247,17 @@ class System:
                    contact_guard=ContactGuard(world, limits))
 
     # ----------------------------------------------------------------------------------------
-    def start(self, sink=None, stop=None) -> Run:
+    def start(self, sink=None, stop=None, operator_source=None) -> Run:
         """A :class:`~teleop_sim.engine.run.Run` at tick 0 (the initial state, fresh seeds).
 
         ``sink`` receives the record chunk by chunk (default: kept in memory; an
         :class:`~teleop_sim.engine.store.H5Sink` writes it to a file while the run goes). Only one
         Run of a System is live at a time: starting another resets the shared world.
         ``stop`` (a :class:`~teleop_sim.engine.interrupt.StopFlag`) ends the run at the next 16-tick
-        check once ``stop.requested``.
+        check once ``stop.requested``. ``operator_source(k, t)`` (live mode) gives tick k's
+        muscle force in place of the scenario's profiles and task (engine step 6).
         """
-        return Run(self, sink, stop)
+        return Run(self, sink, stop, operator_source)
 
     def run(self, progress: ProgressCallback | None = None, stop=None, sink=None) -> Result:
         """Run the scenario's duration (or until divergence or ``stop.requested``) and return
