@@ -214,7 +214,7 @@ def test_site_step_applies_the_gain_set() -> None:
     own, peer = gains.master_coefficients()
     layout = Layout(SIGNALS)
     ctx = SiteContext("master", world.master, 0.001, 10)
-    side = _YokokohjiSide(ctx, layout, layout, own=own, peer_gains=peer, force_sign=-1.0,
+    side = _YokokohjiSide(ctx, layout, layout, own=own, peer_gains=peer,
                           lever=1.0, acceleration=YokokohjiParams().acceleration)
     side.reset()
     inbox = np.array([0.01, 0.05, -0.4, 1.5])  # x_s, ẋ_s, ẍ_s, f_s received

@@ -396,8 +396,8 @@ class Run:
             "dt": dt,
             "T1": system.T1,
             "T2": system.T2,
-            "position_scale": float(getattr(pair, "position_scale", 1.0)),
-            "force_scale": float(getattr(pair, "force_scale", 1.0)),
+            "position_scale": float(pair.position_scale),  # declared by the family
+            "force_scale": float(pair.force_scale),
             "completion_time": float(system.operator.done_time),
         }
         every = self.chunk.geometry_every

@@ -8,6 +8,25 @@ float array laid out by the other side's :class:`Layout`). It declares what it s
 ``outbox`` layout). Force loop-back (Cho & Park) is then just the master echoing a received
 signal.
 
+**Measured forces, one sign convention.** A family reads the interaction force at its arm's tip
+as the force flowing from the operator to the environment through the arm, the papers' f_m,
+f_h (Imaida, Yokokohji, Cho & Park) and f_s, f_e (Imaida, Yokokohji, Cho & Park) and the record's
+``master.f`` / ``slave.f``:
+
+- master: the force the **operator applies to the master** (f_m = f_h);
+- slave: the force the **slave applies to the environment** (f_s = f_e).
+
+So an ideal coupling is f_m = κ_f f_s. The sensor view ``ArmView.force_world()`` gives the force
+the arm exerts on its hand/tool body (world axes, N), so the convention is
+:attr:`SiteController.force_sign` × that: −1 on the master, +1 on the slave
+(:meth:`SiteController.tip_force`; :class:`JointForce` for the cheap 1-DOF Jᵀf per tick). A
+family whose paper counts a force the other way round (Delgado's four-channel f_e is the
+environment's force *on* the slave) negates it explicitly, in one place, and says so.
+
+**Declared scales.** A :class:`ControllerPair` declares its ``position_scale`` s (ideally
+x_s = s·x_m) and ``force_scale`` κ_f (ideally f_m = κ_f·f_s); the error metrics read them
+(``result.info``). Both default to 1.
+
 Per control tick k (t = k·dt) the loop calls ``master.step(k, t, inbox_from_slave)`` and
 ``slave.step(k, t, inbox_from_master)`` (on a zero-delay link preceded by the sender's
 ``measure(k, t)``, whose outbox is exchanged before either side steps:
@@ -23,6 +42,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
+import mujoco
 import numpy as np
 
 from teleop_sim.core.world import ArmView
@@ -132,8 +152,15 @@ class SiteController:
         self.peer = peer_layout
         # a view of MjData.ctrl: writing tau is commanding the motors (no copy in the loop)
         self.tau = ctx.view.ctrl
+        # the module docstring's force convention: operator on master, slave on environment
+        self.force_sign = -1.0 if ctx.side == "master" else 1.0
         self.outbox = np.zeros(layout.width)
         self.traces: dict[str, np.ndarray] = {}
+
+    def tip_force(self) -> np.ndarray:
+        """The interaction force at the tip (3,), world axes, N, in the module docstring's
+        convention (operator on master, slave on environment); a new array."""
+        return self.force_sign * self.view.force_world()
 
     def add_traces(self, *names: str, per_joint: bool = True) -> None:
         """Preallocate ``traces[name]``: (n_ticks,) for one joint or ``per_joint=False``, else
@@ -164,18 +191,25 @@ class SiteController:
 
 @dataclass
 class ControllerPair:
+    """The two site controllers of a family and the scales it declares.
+
+    ``position_scale`` s: ideally x_s = s·x_m (Imaida's scaled PD 1/n, Cho & Park's k_p);
+    ``force_scale`` κ_f: ideally f_m = κ_f·f_s (Imaida's k, Cho & Park's k_f), forces in the
+    module docstring's convention. The error metrics (e = s·x_m(t − T1) − x_s,
+    f_m − κ_f f_s(t − T2)) read these declared values.
+    """
+
     master: SiteController
     slave: SiteController
+    position_scale: float = 1.0
+    force_scale: float = 1.0
 
 
 def wrapping_pair(inner: ControllerPair, master: SiteController,
                   slave: SiteController) -> ControllerPair:
     """A pair of sides that wrap ``inner``'s sides (TDPA, task space): the declared position and
     force scales carry over from the wrapped pair, which stays reachable as ``pair.inner``."""
-    pair = ControllerPair(master, slave)
-    for attr in ("position_scale", "force_scale"):
-        if hasattr(inner, attr):
-            setattr(pair, attr, getattr(inner, attr))
+    pair = ControllerPair(master, slave, inner.position_scale, inner.force_scale)
     pair.inner = inner  # type: ignore[attr-defined]
     return pair
 
@@ -218,3 +252,38 @@ def joint_values(name: str, value: float | Sequence[float], n: int | None = None
                                    f"joints: give one value for all or {n}")
         vals = vals * n
     return vals
+
+
+# ----------------------------------------------------------------------------------------------
+# the cheap Jᵀf reader of a 1-DOF arm
+
+
+class JointForce:
+    """``sign`` × Jᵀ f of a 1-DOF arm's tip-force sensor (N or N·m) as a float, cheap per tick.
+
+    ``sign`` = :attr:`SiteController.force_sign` reads the force in the convention of the module
+    docstring (−1 on the master, +1 on the slave; ``force_world`` is the arm's force on its
+    hand/tool). For a slide joint J and the sensor site's orientation are constant, so the map
+    is precomputed (three float products per tick); for a hinge Jᵀ is recomputed. A sensed view
+    (:mod:`teleop_sim.core.sensors`) is read through its own ``force_world``.
+    """
+
+    def __init__(self, view, sign: float) -> None:
+        self.view = view
+        self.sign = sign
+        # a sensed view (teleop_sim.core.sensors) has its own force: read it, not MjData's sensor
+        self.slide = (view.joint_types[0] == int(mujoco.mjtJoint.mjJNT_SLIDE)
+                      and not getattr(view, "sensed", False))
+        # slide arm: the Jacobian and the sensor site's orientation are constant, so
+        # sign·Jᵀ R f_local = g · f_local with g precomputed (3 float products per tick)
+        col = view.tip_jacobian()[:, 0] * sign
+        rot = view.data.site_xmat[view.sensor_site].reshape(3, 3)
+        self.g = [float(x) for x in rot.T @ col]
+        self.sensordata = view.data.sensordata
+        self.adr = view.force_adr
+
+    def __call__(self) -> float:
+        if self.slide:
+            s, a, g = self.sensordata, self.adr, self.g
+            return g[0] * float(s[a]) + g[1] * float(s[a + 1]) + g[2] * float(s[a + 2])
+        return self.sign * float(self.view.generalized(self.view.force_world())[0])

@@ -39,7 +39,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 from pydantic import Field
 
@@ -55,6 +54,7 @@ from teleop_sim.core.analysis.model import LinearTeleoperator
 from teleop_sim.core.config import ConfigModel
 from teleop_sim.core.controllers.base import (
     ControllerPair,
+    JointForce,
     Layout,
     PairContext,
     SiteContext,
@@ -145,42 +145,13 @@ def identify_plant(ctx: SiteContext) -> PlantModel:
     return PlantModel(mass=mass, damping=damping)
 
 
-class JointForce:
-    """``sign`` × Jᵀ f of a 1-DOF arm's tip-force sensor (N or N·m) as a float, cheap per tick.
-
-    For a slide joint J is constant, so the map is precomputed; for a hinge it is recomputed.
-    Also used by :mod:`.four_channel`.
-    """
-
-    def __init__(self, view, sign: float) -> None:
-        self.view = view
-        self.sign = sign
-        # a sensed view (teleop_sim.core.sensors) has its own force: read it, not MjData's sensor
-        self.slide = (view.joint_types[0] == int(mujoco.mjtJoint.mjJNT_SLIDE)
-                      and not getattr(view, "sensed", False))
-        # slide arm: the Jacobian and the sensor site's orientation are constant, so
-        # sign·Jᵀ R f_local = g · f_local with g precomputed (3 float products per tick)
-        col = view.tip_jacobian()[:, 0] * sign
-        rot = view.data.site_xmat[view.sensor_site].reshape(3, 3)
-        self.g = [float(x) for x in rot.T @ col]
-        self.sensordata = view.data.sensordata
-        self.adr = view.force_adr
-
-    def __call__(self) -> float:
-        if self.slide:
-            s, a, g = self.sensordata, self.adr, self.g
-            return g[0] * float(s[a]) + g[1] * float(s[a + 1]) + g[2] * float(s[a + 2])
-        return self.sign * float(self.view.generalized(self.view.force_world())[0])
-
-
 class ChoParkMaster(SiteController):
     """Eq. (5). Sends x_m, ẋ_m, f_h and echoes the received f_e^d (the loop-back)."""
 
     def __init__(self, ctx: SiteContext, layout: Layout, peer: Layout, c: ChoParkLaw) -> None:
         super().__init__(ctx, layout, peer)
         self.c_v, self.c_fh, self.c_fe, self.c_x = c.m_v, c.m_fh, c.m_fe, c.m_x
-        # operator force on the master = −(force the master exerts on the hand)
-        self.f_h = JointForce(self.view, -1.0)
+        self.f_h = JointForce(self.view, self.force_sign)  # f_h: operator on master
         self._in_fe = peer["f_e"].start
         self._o = [layout[n].start for n in ("x", "xd", "f_h", "f_e_echo")]
         self.add_traces("f_h", per_joint=False)
@@ -221,7 +192,7 @@ class ChoParkSlave(SiteController):
         super().__init__(ctx, layout, peer)
         self.c_v, self.c_x, self.c_fh = c.s_v, c.s_x, c.s_fh
         self.c_vm, self.c_xm, self.c_fe, self.c_fedd = c.s_vm, c.s_xm, c.s_fe, c.s_fedd
-        self.f_e = JointForce(self.view, 1.0)
+        self.f_e = JointForce(self.view, self.force_sign)  # f_e: slave on environment
         self._i = [peer[n].start for n in ("x", "xd", "f_h", "f_e_echo")]
         self._o = [layout[n].start for n in ("x", "xd", "f_e")]
         self.add_traces("f_e_dd", "f_e", per_joint=False)
@@ -281,9 +252,8 @@ def build_cho_park(params: ChoParkParams, ctx: PairContext) -> ControllerPair:
     c = law(params, pm, ps)
     master = ChoParkMaster(ctx.master, LAYOUT_MASTER, LAYOUT_SLAVE, c)
     slave = ChoParkSlave(ctx.slave, LAYOUT_SLAVE, LAYOUT_MASTER, c)
-    pair = ControllerPair(master, slave)
-    pair.position_scale = params.k_p  # type: ignore[attr-defined]
-    pair.force_scale = params.k_f  # type: ignore[attr-defined]
+    # eq. 3: x_s = k_p x_m, f_h = k_f f_e
+    pair = ControllerPair(master, slave, position_scale=params.k_p, force_scale=params.k_f)
     pair.plants = (pm, ps)  # type: ignore[attr-defined]
     return pair
 

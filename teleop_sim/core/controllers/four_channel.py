@@ -80,12 +80,12 @@ from pydantic import Field, PrivateAttr, model_validator
 from teleop_sim.core.config import ConfigModel
 from teleop_sim.core.controllers.base import (
     ControllerPair,
+    JointForce,
     Layout,
     PairContext,
     SiteContext,
     SiteController,
 )
-from teleop_sim.core.controllers.cho_park import JointForce
 from teleop_sim.core.controllers.registry import register
 from teleop_sim.core.controllers.task_space import SpaceOptions, task_space_pair
 from teleop_sim.core.errors import ConfigError
@@ -240,7 +240,9 @@ class _Side(SiteController):
         self._out = (layout["x"], layout["xd"], layout["f"])
         self.scalar = self.n == 1
         self.f_ext = np.zeros(self.n)
-        # the paper's f_h / f_e both push *on* the arm: minus the force the arm exerts
+        # Delgado's f_h and f_e both push *on* the arm: the base's convention (operator on
+        # master) on the master, its negative on the slave (environment on slave) — i.e. minus
+        # the force the arm exerts on its hand/tool, −force_world, on both sides
         self._f1 = JointForce(self.view, -1.0) if self.scalar else None
         self.add_traces("f_ext", "tau_cmd")
 

@@ -165,7 +165,8 @@ def _build_joint(params: PDParams, ctx: PairContext) -> ControllerPair:
                      peer_scale=params.n, master=True)
     slave = _PDSide(ctx.slave, ls, lm, K=g["K_s"], D1=g["D1_s"], D2=g["D2_s"],
                     peer_scale=1.0 / params.n, master=False)
-    return ControllerPair(master, slave)
+    # App. A: ideally x_s = x_m / n and f_m = k f_s
+    return ControllerPair(master, slave, position_scale=1.0 / params.n, force_scale=params.k)
 
 
 def two_port(params: PDParams, *, m_m: float, m_s: float, b_m: float = 0.0, b_s: float = 0.0,

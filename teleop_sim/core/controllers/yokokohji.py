@@ -405,13 +405,12 @@ def two_port(params: YokokohjiParams | Mapping, plant: ArmModel | Mapping, T1: f
 class _YokokohjiSide(SiteController):
     """One side of (5) or (6): τ = own·(x, ẋ, ẍ, f) + peer·(x̂, ẋ̂, ẍ̂, f̂), in x = lever·q units.
 
-    ``force_sign`` maps the site's force sensor to the paper's f: −1 on the master (f_m is the
-    operator's force on the master, the sensor gives the master's force on the hand), +1 on the
-    slave (f_s is the force the slave applies to the object).
+    f is the base's force convention (:attr:`SiteController.force_sign`), which is the paper's:
+    f_m the operator's force on the master, f_s the force the slave applies to the object.
     """
 
     def __init__(self, ctx: SiteContext, layout: Layout, peer: Layout, *, own: tuple,
-                 peer_gains: tuple, force_sign: float, lever: float,
+                 peer_gains: tuple, lever: float,
                  acceleration: SimulatorAcceleration | FilteredAcceleration) -> None:
         super().__init__(ctx, layout, peer)
         if self.n != 1:
@@ -419,7 +418,6 @@ class _YokokohjiSide(SiteController):
                               "joints (lock the others)")
         self.g = tuple(float(v) for v in own)
         self.h = tuple(float(v) for v in peer_gains)
-        self.force_sign = float(force_sign)
         self.lever = float(lever)
         self.filtered = isinstance(acceleration, FilteredAcceleration)
         if self.filtered:
@@ -537,9 +535,9 @@ def build_yokokohji(params: YokokohjiParams, ctx: PairContext) -> ControllerPair
     m_own, m_peer = gains.master_coefficients()
     s_own, s_peer = gains.slave_coefficients()
     master = _YokokohjiSide(ctx.master, layout, layout, own=m_own, peer_gains=m_peer,
-                            force_sign=-1.0, lever=params.lever, acceleration=params.acceleration)
+                            lever=params.lever, acceleration=params.acceleration)
     slave = _YokokohjiSide(ctx.slave, layout, layout, own=s_own, peer_gains=s_peer,
-                           force_sign=1.0, lever=params.lever, acceleration=params.acceleration)
+                           lever=params.lever, acceleration=params.acceleration)
     pair = YokokohjiPair(master, slave)
     pair.gains = gains
     pair.plant = plant
