@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 from teleop_sim.core import environments as env
-from teleop_sim.core.scenario import load_scenario
+from teleop_sim.core.scenario import load_scenario, scenario_from_dict
 from teleop_sim.core.world import TOOL_RADIUS, SiteBuild, build_world
 from teleop_sim.engine.result import Result
 from teleop_sim.engine.system import run
@@ -68,12 +68,12 @@ def test_peg_contact_force_is_the_press_not_the_solver(case: int) -> None:
     fc = f[contact]
     median, p99 = np.median(fc), np.percentile(fc, 99)
     # Issue 13: over the contact ticks, p99 within 2x the median press. Measured (case 2 / 4):
-    # median 3.05 / 3.09 N, p99 4.02 / 5.16 N; before the fix the median was 0.13 N (the peg
+    # median 3.05 / 3.04 N, p99 4.01 / 5.15 N; before the fix the median was 0.13 N (the peg
     # touched the wall in 5 % of the sliding ticks, hopping off it) and p99 47.8 / 40 N.
     assert p99 <= 2.0 * median
     assert median > 2.0  # the operator's 3 N press reaches the wall (not a hovering peg)
     # The same along the wall alone, where the chatter was (from 50 ms after the first touch to
-    # the hole's edge): measured median 2.5x / 2.2x N, p99 x / x N.
+    # the hole's edge): measured median 2.65 / 2.69 N, p99 5.05 / 4.46 N (1.90x / 1.66x).
     cfg = result.scenario.slave.environment
     x = result.arrays["slave.x"]
     first = np.flatnonzero(contact)[0]
@@ -96,6 +96,62 @@ def test_peg_contact_force_is_the_press_not_the_solver(case: int) -> None:
     print(f"  {jumps.size} jumps > 1 N, at {t[jumps[~near_hit]]} s away from impacts")
     assert near_hit.all()
     assert jumps.size <= 10 * hits.size  # a few ticks per impact
+
+
+def _commanded_force(result: Result, ticks: np.ndarray) -> np.ndarray:
+    """|J⁻ᵀ τ_s| (N) at the given ticks: the tip force the slave's motor torques command, the
+    contact force of a static arm without joint friction."""
+    sc = result.scenario
+    s = sc.slave
+    world = build_world(
+        SiteBuild(sc.master.arm, sc.master.params, sc.master.lock, sc.master.q0),
+        SiteBuild(s.arm, s.params, s.lock, s.q0, None, s.tool),
+        timestep=sc.scenario.physics_timestep)
+    m, d, slave = world.model, world.data, world.slave
+    out = np.zeros(ticks.size)
+    for i, k in enumerate(ticks):
+        d.qpos[slave.qpos_slice] = result.arrays["slave.q"][k]
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        jac = slave.tip_jacobian()[:2]
+        out[i] = np.linalg.norm(np.linalg.solve(jac.T, result.arrays["slave.tau"][k]))
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", [2, 4])
+def test_peg_operation_tail_is_the_commanded_press(case: int) -> None:
+    # Known deviation (issue 13), asserted as measured: from the first touch to completion (the
+    # slave at the bottom) p99 of |slave.f| is 2.08× (case 2) / 2.12× (case 4) the median, not
+    # ≤ 2×. The tail is not the contact: its ticks (> 2× median: 86 / 304) are the PD coupling's
+    # own load — case 2 right after the first touch (2.67-3.2 s: the master travels on for the
+    # 100 ms round trip and stretches the coupling, 5.2 N on the 3 N press), case 4 the peg held
+    # at the hole's far edge while the no-vision operator's 5 cm/s servo pushes on in −x until
+    # its stop cue (8.1-9.1 s, to 6.2 N). Shown three ways: the tail's ticks are static (≥ 95 %
+    # below 2 mm/s; the rest are the impact's first ticks) and sensed within 10 % of the force
+    # the motors command, |J⁻ᵀ τ_s| (measured ≤ 2 % / ≤ 8 %: the arm's 0.05 N·m joint friction);
+    # the command itself spans ~2× over the window (1.95× / 1.90×, bound > 1.8×), so a contact
+    # that transmitted it exactly would sit on the 2× line; and the ratio does not depend on
+    # the physics step (2.08 / 2.09 / 2.10 at 1 / 0.25 / 0.1 ms for case 2, measured). The
+    # median is low because the window holds light brushes of the hole's sides (0.85 N).
+    result = shipped(f"imaida_peg_case{case}")
+    cfg = result.scenario.slave.environment
+    f = np.linalg.norm(result.arrays["slave.f"], axis=1)
+    contact = (peg_gaps(result) < NEAR).any(axis=1)
+    done = int(np.flatnonzero(result.arrays["slave.x"][:, 1] >= cfg.bottom_y - PEG_RADIUS
+                              - 5e-4)[0])
+    operation = np.flatnonzero(contact & (np.arange(f.size) <= done))
+    median = np.median(f[operation])
+    ratio = np.percentile(f[operation], 99) / median
+    print(f"case {case}: p99 / median over the operation {ratio:.3f}")
+    assert 2.0 < ratio < 2.25  # the measured deviation (2.08 / 2.12)
+    tail = operation[f[operation] > 2.0 * median]
+    static = np.linalg.norm(result.arrays["slave.xd"][tail], axis=1) < 2e-3
+    assert static.mean() >= 0.95
+    commanded = _commanded_force(result, tail[static])
+    assert np.all(np.abs(f[tail[static]] - commanded) <= 0.10 * f[tail[static]])
+    command = _commanded_force(result, operation)
+    assert np.percentile(command, 99) / np.median(command) > 1.8
 
 
 def _coulomb_impact(w: np.ndarray, v: np.ndarray, mu: float) -> float:
@@ -221,6 +277,43 @@ def test_holding_below_the_friction_limit_creeps_slowly() -> None:
     _, x = _push(model, data, 0.5, 3.0, 1.0)
     speed = (x[-1] - x[500]) / (0.5 - model.opt.timestep)
     assert 0.0 < speed < 1e-3
+
+
+Q0_2DOF = [0.7853981633974483, -1.5707963267948966]  # planar_2dof at (45°, −90°): tip (0.2828, 0)
+
+
+@pytest.mark.parametrize("wall", [{"kind": "rubber_wall"},
+                                  {"kind": "elastic_wall", "stiffness": 500.0, "damping": 2.0}])
+def test_frictionless_sliding_along_a_compliant_wall_keeps_contact(wall: dict) -> None:
+    # Issue 13 residue: "sliding along a frictionless wall loses contact one tick every ~28
+    # ticks" (seen while the task-space tests were written, with the contact of issue 13). Not
+    # reproduced with the contact constants: task-space PD (K = 300 N/m, zero delay) on the
+    # planar_2dof arms, the operator pressing 3 N onto the wall below the tip and pushing 2 N
+    # along it from 1 s; the tool slides 12 cm at up to 8 cm/s (the press varies 1.0-3.7 N as
+    # the arm's pose changes). Measured: no zero reading and no tick-to-tick change above 0.5 N
+    # from 50 ms after the touch on (also with a 1000 N/m undamped wall, and with friction 0.5;
+    # the 10 g plate on 500 N/m rings with 2π√(m/k) = 28 ms, the reported interval, yet keeps
+    # contact). Bounds: exactly those.
+    d = {"scenario": {"name": "slide", "duration": 3.0, "control_period": 0.001,
+                      "physics_timestep": 0.001, "seed": 0},
+         "master": {"arm": "planar_2dof", "q0": Q0_2DOF},
+         "slave": {"arm": "planar_2dof", "q0": Q0_2DOF, "environment": {
+             **wall, "position": [0.2828, -0.0201, 0.0], "normal": [0.0, 1.0, 0.0],
+             "size": [0.2, 0.05], "friction": 0.0}},
+         "operator": {"space": "task", "impedance": {"mass": 0.5, "damping": 5.0,
+                                                     "stiffness": 0.0},
+                      "force": [{"kind": "step", "value": -3.0, "start": 0.1, "axis": 1},
+                                {"kind": "step", "value": 2.0, "start": 1.0, "axis": 0}]},
+         "channel": {"forward": {"kind": "constant", "delay": 0.0},
+                     "backward": {"kind": "constant", "delay": 0.0}},
+         "controller": {"kind": "pd", "space": "task", "K": 300.0, "D1": 5.0, "D2": 5.0}}
+    r = run(scenario_from_dict(d))
+    f = np.linalg.norm(r.arrays["slave.f"], axis=1)
+    touch = int(np.flatnonzero(f > 0.5)[0])
+    after = f[touch + 50:]
+    assert r.arrays["slave.x"][-1, 0] - r.arrays["slave.x"][touch, 0] > 0.05  # it slides
+    assert after.min() > 0.0
+    assert np.max(np.abs(np.diff(after))) < 0.5
 
 
 # ------------------------------------------------------------------------------------------
