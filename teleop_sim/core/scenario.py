@@ -33,6 +33,7 @@ from pydantic import BaseModel, Field, ValidationError, field_validator, model_v
 
 from teleop_sim.core.channel import ChannelConfig
 from teleop_sim.core.config import ConfigModel
+from teleop_sim.core.devices.coupling import DeviceConfig
 from teleop_sim.core.environments import EnvironmentConfig
 from teleop_sim.core.errors import ScenarioError, TeleopSimError
 from teleop_sim.core.operator import ExternalForceConfig, ForceProfileConfig, OperatorConfig
@@ -185,6 +186,7 @@ class Scenario(ConfigModel):
     output: OutputConfig = Field(default_factory=OutputConfig)
     analysis: AnalysisConfig = Field(default_factory=AnalysisConfig)
     sensors: SensorsConfig = Field(default_factory=SensorsConfig)
+    device: DeviceConfig = Field(default_factory=DeviceConfig)  # live mode (core.devices)
     sweep: SweepConfig = Field(default_factory=SweepConfig)  # teleop_sim.core.sweep_verdict
     expect: dict[str, Any] = Field(default_factory=dict)
 

@@ -30,7 +30,9 @@ STAGE_SUFFIX = ".partial-"
 OLD_SUFFIX = ".old-"
 # files a run folder can hold (teleop-sim run, plot); a folder with anything else is not
 # replaced wholesale (it may be the user's)
-RUN_FILES = ("metrics.json", "record.h5", "trajectory.npz", "scenario.toml", "recording.rrd")
+RUN_FILES = ("metrics.json", "record.h5", "trajectory.npz", "scenario.toml", "recording.rrd",
+             # a live session (apps/live.py): its replay files
+             "operator_force.csv", "forward_delay.csv", "backward_delay.csv")
 RUN_FILE_SUFFIXES = (".png",)
 
 

@@ -10,12 +10,14 @@ from teleop_sim.apps.commands import (
     analyze,
     bench,
     compare,
+    device,
     listing,
+    live,
     plot,
     run,
     sweep,
     validate,
 )
 
-COMMANDS = (run, validate, listing, analyze, plot, compare, sweep, bench)
+COMMANDS = (run, live, device, validate, listing, analyze, plot, compare, sweep, bench)
 """The order ``teleop-sim --help`` lists them in."""

@@ -32,6 +32,7 @@ from pydantic import Field, model_validator
 from teleop_sim.core.channel.delays import jitter_bound
 from teleop_sim.core.channel.link import Link
 from teleop_sim.core.channel.profiles import (
+    TICK_TOL,
     BoundedRandomDelay,
     BufferedDelay,
     ConstantDelay,
@@ -198,6 +199,30 @@ class DelayLine:
         self._n_sent = 0
         self._n_received = 0
         self._max_lag = 0
+        self._override: tuple[float, int] | None = None  # set_delay: (delay s, lag ticks)
+
+    # --- live mode: a delay changed while running (teleop_sim.apps.live) -------------------
+    def set_delay(self, delay: float | None) -> None:
+        """From the next ``send`` on, every packet gets the constant ``delay`` (s) instead of
+        the schedule's (None: back to the schedule); the schedule's losses still apply.
+
+        Packet timing only: the packet sent at k is visible from k + max(1, ceil(delay/Δt)),
+        as a constant line's would be; packets already in flight keep their arrival times
+        (after a shorter delay a newer packet overtakes them, and the receiver drops the older
+        ones, as always). O(1); a longer delay than the ring holds grows it (see
+        :meth:`_grow`). :meth:`reset` clears it.
+        """
+        if delay is None:
+            self._override = None
+            return
+        if not self._packet:
+            raise ConfigError("delay line: a delay can be changed while running only under "
+                              "timing = 'packet' (theory reads x(t − τ(t)) from a bounded "
+                              "history)")
+        if not (isinstance(delay, int | float) and math.isfinite(delay) and delay >= 0.0):
+            raise ConfigError(f"delay line: delay = {delay!r}; expected a finite delay >= 0 (s)")
+        lag = max(1, math.ceil(float(delay) / self.dt - TICK_TOL))
+        self._override = (float(delay), lag)
 
     def _next_block(self) -> Block:
         block = self._block = self._schedule.block(self._block.end)
@@ -230,7 +255,8 @@ class DelayLine:
             raise ValueError(f"delay line: payload of tick {k} has shape {row.shape}; expected "
                              f"({self.width},)")
         if self._packet:
-            visible = block.target[i]
+            override = self._override
+            visible = block.target[i] if override is None else k + override[1]
             lag = visible - k
             if lag >= ring_ticks:
                 self._grow(k, lag)
@@ -286,6 +312,9 @@ class DelayLine:
         i = k - block.start
         current = self._current
         age = (k - current) * self.dt if current >= 0 else math.nan
+        if self._override is not None:  # set_delay (live mode): its delay, NaN if lost
+            lost = block.lost[i]
+            return (math.nan if lost else self._override[0]), lost, age
         return block.delay[i], block.lost[i], age
 
     def _grow(self, k: int, lag: int) -> None:
