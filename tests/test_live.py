@@ -88,12 +88,44 @@ def test_no_display_without_headless_is_exit_2(monkeypatch, capsys):
     (["--duration", "-1"], ["--duration", "-1"]),
     (["--speed", "0"], ["--speed"]),
     (["--set", "device.stiffness=0"], ["device.stiffness"]),
+    (["--device", "touch"], ["--device touch", "teleop-sim[devices]"]),
+    (["--device", "forcedimension"], ["--device forcedimension", "teleop-sim[devices]"]),
 ])
 def test_bad_live_input_is_exit_2_with_a_clear_message(args, words, capsys):
     assert main(["live", "default", "--headless", *args]) == 2
     err = capsys.readouterr().err
     assert all(w in err for w in words), err
     assert "Traceback" not in err
+
+
+def test_ctrl_c_ends_an_open_ended_session_and_saves_it(tmp_path):
+    """`--duration inf` runs until Ctrl-C: a real SIGINT to a real process ends the session at
+    the next 16-tick check; everything is written like a run (exit 0: the ordinary end)."""
+    import signal
+
+    proc = subprocess.Popen([sys.executable, "-m", "teleop_sim.apps.cli", "live",
+                             "imaida_sim_case2", "--headless", "--duration", "inf", "--out",
+                             str(tmp_path), "--quiet"], stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not list(tmp_path.glob(".imaida_sim_case2.partial-*/record.h5")):
+            assert proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.05)
+        time.sleep(0.7)  # the record file exists: the session is running
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    session = tmp_path / "imaida_sim_case2"
+    metrics = json.loads((session / "metrics.json").read_text())
+    assert metrics["interrupted"] is True and metrics["live"]["ended_by"] == "interrupt"
+    with h5py.File(session / "record.h5", "r") as f:
+        n = f["t"].shape[0]
+    assert n > 0 and n % 16 == 1  # ended at a 16-tick check, that tick kept
+    assert metrics["timing"]["ticks"] == n
+    assert f"duration = {n * 0.001!r}" in (session / "scenario.toml").read_text()
 
 
 def test_a_udp_device_that_never_answers_is_exit_2(tmp_path, capsys):
