@@ -27,7 +27,13 @@ from teleop_sim.core.channel import Link, build_channel
 from teleop_sim.core.channel.exchange import with_same_tick_links
 from teleop_sim.core.channel.line import nominal_delay
 from teleop_sim.core.controllers import registry
-from teleop_sim.core.controllers.base import ChunkClock, ControllerPair, PairContext, SiteContext
+from teleop_sim.core.controllers.base import (
+    ChunkClock,
+    ControllerPair,
+    PairContext,
+    ParamError,
+    SiteContext,
+)
 from teleop_sim.core.errors import ConfigError, ModelError, ScenarioError, TeleopSimError
 from teleop_sim.core.operator import Operator, profile_values
 from teleop_sim.core.scenario import Scenario
@@ -193,11 +199,14 @@ class System:
         )
         stage[0] = "controller"
         try:
-            pair = registry.build(scenario.controller, ctx, file=file)
+            # the typed parameters validated at loading (not re-validated here)
+            pair = registry.build(scenario.controller_params(), scenario.controller["kind"], ctx)
         except (ValueError, TypeError) as exc:
             if isinstance(exc, TeleopSimError):
                 raise
-            raise ScenarioError(str(exc), file=file, key="controller") from None
+            # a per-joint entry or a gain that does not fit the arm names its own key
+            key = "controller" + (f".{exc.key}" if isinstance(exc, ParamError) else "")
+            raise ScenarioError(str(exc), file=file, key=key) from None
         pair = wrap_pair(pair, m_view, s_view)  # refreshes the sensed views before each step
         pair.master.reset()
         pair.slave.reset()
