@@ -10,7 +10,9 @@ from teleop_sim.apps.commands import (
     analyze,
     bench,
     compare,
+    device,
     listing,
+    live,
     plot,
     run,
     serve,
@@ -18,5 +20,5 @@ from teleop_sim.apps.commands import (
     validate,
 )
 
-COMMANDS = (run, validate, listing, analyze, plot, compare, sweep, bench, serve)
+COMMANDS = (run, serve, live, device, validate, listing, analyze, plot, compare, sweep, bench)
 """The order ``teleop-sim --help`` lists them in."""
