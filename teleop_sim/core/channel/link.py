@@ -1,8 +1,11 @@
 """The link interface: one direction of the channel, driven tick by tick.
 
-Every simulated delay model is a :class:`~teleop_sim.core.channel.line.DelayLine`; a real transport
-(a UDP socket between two processes, a later issue) is another implementation of the same
-:class:`Link` protocol, so the loop does not know which one it drives.
+Every simulated delay model is a :class:`~teleop_sim.core.channel.line.DelayLine`; the real
+transport of split runs (a UDP socket between two processes,
+:mod:`teleop_sim.core.channel.udp_link`) implements the same protocol, each process holding one
+end of a line: the sender's ``send``, the receiver's ``receive`` and ``stats`` (whose delay of
+a packet is known only when it arrives: the receiver's ``packet_log``). Neither claims
+``same_tick``.
 
 Contract (tick k = 0, 1, 2 … in order, for as long as the caller wants; nothing is sized by the
 run's length):
