@@ -126,3 +126,24 @@ def test_vision_is_refused_for_a_split_run():
     sc = teleop_sim.load_scenario("imaida_peg_case2")
     with pytest.raises(ScenarioError, match=r"operator\.task\.vision"):
         SiteSystem.build(sc, "master")
+
+
+def test_a_site_refuses_what_the_in_process_build_refuses(tmp_path):
+    """A delay trace shorter than the run, a delay whose packet ring cannot fit: refused when
+    each site is built (a server refuses the session), as ``System.build`` refuses them."""
+    from teleop_sim.core.paths import scenarios_dir
+
+    shipped = (scenarios_dir() / "imaida_sim_case2.toml").read_text()
+    (tmp_path / "short.csv").write_text("0,0.01\n0.5,0.01\n")
+    path = tmp_path / "case.toml"
+    path.write_text(shipped.replace('forward = { kind = "constant", delay = 0.05 }',
+                                    'forward = { kind = "trace", file = "short.csv" }'))
+    for overrides in (["scenario.duration=2"],
+                      ["channel.forward={ kind = \"constant\", delay = 1e14 }"]):
+        sc = teleop_sim.load_scenario(path, overrides)
+        with pytest.raises(ScenarioError) as ref:
+            System.build(sc)
+        for side in ("master", "slave"):
+            with pytest.raises(ScenarioError) as got:
+                SiteSystem.build(sc, side)
+            assert got.value.key == ref.value.key and ref.value.key.startswith("channel")

@@ -30,9 +30,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
-from teleop_sim.core.channel.line import build_channel
 from teleop_sim.core.channel.udp_link import UdpReceiver, UdpSender
 from teleop_sim.core.channel.udp_packet import KIND_BACKWARD, KIND_FORWARD, check_width
 from teleop_sim.engine.site import SiteSystem
@@ -46,19 +43,6 @@ FAULT_EXIT = 4
 """Exit code of a session ended by a dead or silent peer (README's exit-code table)."""
 
 
-def emulation_schedule(system: SiteSystem, line: str):
-    """The scenario's schedule of ``line`` ("forward" / "backward") with packet timing and the
-    scenario's seed: the same delays and losses as the in-process channel's line."""
-    sc = system.scenario
-    cfg = sc.channel.model_copy(update={"timing": "packet"})
-    fw = system.outbound_width if system.side == "master" else system.inbound_width
-    bw = system.inbound_width if system.side == "master" else system.outbound_width
-    ch = build_channel(cfg, dt=system.dt, forward_width=fw, backward_width=bw,
-                       forward_initial=np.zeros(fw), backward_initial=np.zeros(bw),
-                       seed=sc.scenario.seed, base_dir=sc.base_dir)
-    return getattr(ch, line)._schedule
-
-
 def build_links(system: SiteSystem, sock: socket.socket, peer: tuple,
                 token: int) -> tuple[UdpReceiver, UdpSender]:
     """(inbound receiver, outbound sender) of this site on ``sock``, to and from ``peer``."""
@@ -70,8 +54,7 @@ def build_links(system: SiteSystem, sock: socket.socket, peer: tuple,
     sender = UdpSender(sock, peer, kind=out_kind, token=token, width=system.outbound_width)
     receiver = UdpReceiver(sock, peer, kind=in_kind, token=token, width=system.inbound_width,
                            initial=system.peer_initial,
-                           schedule=emulation_schedule(system,
-                                                       "backward" if master else "forward"),
+                           schedule=system.inbound_schedule,
                            dt=system.dt)
     return receiver, sender
 

@@ -33,7 +33,8 @@ import mujoco
 import numpy as np
 
 from teleop_sim.core.arms import ArmInfo, load_arm_spec
-from teleop_sim.core.channel.line import nominal_delay
+from teleop_sim.core.channel.line import build_channel, nominal_delay
+from teleop_sim.core.channel.schedule import LineSchedule
 from teleop_sim.core.controllers import registry
 from teleop_sim.core.controllers.base import (
     ChunkClock,
@@ -56,6 +57,7 @@ from teleop_sim.core.world import (
 from teleop_sim.engine.divergence import ContactGuard, Limits, resolve_limits
 from teleop_sim.engine.initial_state import check_initial_state
 from teleop_sim.engine.record import CHUNK_TICKS
+from teleop_sim.engine.resources import check_channel_memory
 from teleop_sim.engine.system import ExternalForce, _all_slide, _build_error_key, _hand_mass
 
 SIDES = ("master", "slave")
@@ -208,6 +210,7 @@ class SiteSystem:
     world: SiteWorld
     controller: SiteController  # this side's half (sensed view wrapped in, if any)
     peer_initial: np.ndarray  # the peer's initial outbox: held until its first packet
+    inbound_schedule: LineSchedule  # the emulation of the line this site receives
     site_build: SiteBuild
     dt: float
     n_ticks: int
@@ -268,6 +271,7 @@ class SiteSystem:
         stage[0] = "channel"
         T1 = nominal_delay(scenario.channel.forward, dt, scenario.base_dir)
         T2 = nominal_delay(scenario.channel.backward, dt, scenario.base_dir)
+        check_channel_memory(scenario, (T1, T2))  # the emulation's ring of packets in flight
         stage[0] = "sensors"
         m_view, s_view = sensed_views(scenario.sensors, world.master, world.slave, dt,
                                       meta.seed)
@@ -306,6 +310,17 @@ class SiteSystem:
         own = pair.master if side == "master" else pair.slave
         peer = pair.slave if side == "master" else pair.master
         peer_initial = peer.outbox.copy()
+        # the emulation of the line this site receives: the scenario's delay model with packet
+        # timing (a network delays each packet), its seed — the in-process line's delays and
+        # losses; built here so that a trace shorter than the run is refused now, not mid-run
+        stage[0] = "channel"
+        channel = build_channel(
+            scenario.channel.model_copy(update={"timing": "packet"}), dt=dt,
+            n_ticks=meta.n_ticks, forward_width=pair.master.layout.width,
+            backward_width=pair.slave.layout.width, forward_initial=pair.master.outbox.copy(),
+            backward_initial=pair.slave.outbox.copy(), seed=meta.seed,
+            base_dir=scenario.base_dir)
+        inbound_schedule = (channel.backward if side == "master" else channel.forward)._schedule
         operator = external = guard = None
         if side == "master":
             stage[0] = "operator"
@@ -328,7 +343,8 @@ class SiteSystem:
         if side == "slave":
             guard = ContactGuard(world, limits)
         return cls(scenario=scenario, side=side, world=world, controller=own,
-                   peer_initial=peer_initial, site_build=_builds(scenario)[SIDES.index(side)],
+                   peer_initial=peer_initial, inbound_schedule=inbound_schedule,
+                   site_build=_builds(scenario)[SIDES.index(side)],
                    dt=dt, n_ticks=meta.n_ticks, substeps=meta.substeps, T1=T1, T2=T2,
                    clock=clock, limits=limits,
                    position_scale=float(getattr(pair, "position_scale", 1.0)),
