@@ -24,18 +24,8 @@ from teleop_sim.core.errors import ConfigError, ModelError
 from teleop_sim.core.paths import environment_file
 
 ADAPTER = TypeAdapter(env.EnvironmentConfig)
-KINDS = sorted(
-    t.model_fields["kind"].default
-    for t in (
-        env.ElasticWall,
-        env.RigidPlate,
-        env.RubberWall,
-        env.Sponge,
-        env.ElasticCord,
-        env.GraspedObject,
-        env.PegInHole,
-    )
-)
+KINDS = sorted(env.registry.kinds())  # every registered kind (one module each)
+SURFACES = sorted(k for k, e in env.registry.kinds().items() if e.surface)
 DT = 0.001
 SLIDE = mujoco.mjtJoint.mjJNT_SLIDE
 OBJ = mujoco.mjtObj
@@ -172,9 +162,7 @@ def _model_after_builder(kind: str) -> mujoco.MjModel:
     return spec.compile()
 
 
-@pytest.mark.parametrize(
-    "kind", ["elastic_wall", "rubber_wall", "sponge", "rigid_plate", "peg_in_hole"]
-)
+@pytest.mark.parametrize("kind", SURFACES)
 def test_file_numbers_are_the_config_defaults(kind) -> None:
     # The files document the defaults: applying the default config must not change them (up to
     # the 6 significant digits the files' inertias are written with).
@@ -747,3 +735,21 @@ def test_all_kinds_in_one_world_do_not_clash(mj_warnings) -> None:
     for kind in KINDS:
         assert mujoco.mj_name2id(model, OBJ.mjOBJ_SITE, f"{kind}/base") >= 0
     assert mj_warnings == []
+
+
+def test_the_union_the_dispatch_and_the_lists_are_the_registry() -> None:
+    """One module per kind registers config, build and runtime: the scenario's union, the
+    initial-state check's kinds without a surface and the surface builders are read from it."""
+    import typing
+
+    from teleop_sim.engine.initial_state import NO_SURFACE
+
+    kinds = env.registry.kinds()
+    union = typing.get_args(typing.get_args(env.EnvironmentConfig)[0])
+    assert set(union) == {k.config for k in kinds.values()}
+    assert set(NO_SURFACE) == {"grasped_object", "elastic_cord"}
+    assert set(NO_SURFACE) == {k for k, e in kinds.items() if not e.surface}
+    assert set(env._SURFACE_BUILDERS) == {k for k, e in kinds.items() if e.surface}
+    assert {k for k, e in kinds.items() if e.runtime} == {"grasped_object"}
+    for kind, entry in kinds.items():  # each kind lives in its own module, named after it
+        assert entry.config.__module__ == f"teleop_sim.core.environments.{kind}"

@@ -23,13 +23,15 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from teleop_sim.core.environments import registry as env_registry
 from teleop_sim.core.errors import ScenarioError
 
 START_TOLERANCE = 1e-4  # m: the hard contacts' resting penetration is µm
 MAX_START_PENETRATION = 0.01  # m, with start_in_contact = true
 REACH_SAMPLES = 512
 REACH_MARGIN = 1.02  # sampled reach underestimates the true one slightly
-NO_SURFACE = ("grasped_object", "elastic_cord")
+# kinds without a face the tool touches (held or tied to the tool): read from the registry
+NO_SURFACE = tuple(k for k, e in env_registry.kinds().items() if not e.surface)
 
 
 def start_contacts(world: Any) -> list[tuple[str, str, float]]:

@@ -149,21 +149,15 @@ def operator_impedance(scenario: Any) -> Impedance:
 
 def environment_load(scenario: Any) -> tuple[Load | None, str]:
     """(Z_L or None, a one-line description of how the environment was modelled)."""
+    from teleop_sim.core.environments import registry
+
     env = scenario.slave.environment
     if env is None:
         return "free", "free space (Z_L = 0)"
-    kind = env.kind
-    if kind == "grasped_object":
-        return (Impedance(env.mass, env.damping, env.stiffness),
-                f"grasped object m_w s + b_w + c_w/s ({env.mass:g}, {env.damping:g}, "
-                f"{env.stiffness:g})")
-    if kind == "rigid_plate":
-        return "rigid", "rigid plate (Z_L = ∞)"
-    if kind in ("elastic_wall", "sponge", "rubber_wall"):
-        return (Impedance(env.mass, env.damping, env.stiffness),
-                f"{kind} in contact: plate {env.mass:g} kg + {env.damping:g} N·s/m + "
-                f"{env.stiffness:g} N/m (one-sided in the simulation)")
-    return None, f"{kind} is not linear: J_p, J_f only for the free and rigid limits"
+    linear = registry.get(env.kind).linear  # the kind's own linear load, if it has one
+    if linear is not None:
+        return linear(env)
+    return None, f"{env.kind} is not linear: J_p, J_f only for the free and rigid limits"
 
 
 def model_from_scenario(scenario: Any) -> tuple[LinearTeleoperator, dict[str, Any]]:

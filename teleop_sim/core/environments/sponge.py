@@ -1,0 +1,85 @@
+"""``kind = "sponge"``: Yokokohji & Yoshikawa's sponge, a compliant block (Sec. VII, task 3)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import mujoco
+from pydantic import Field, model_validator
+
+from teleop_sim.core.analysis.twoport import Impedance
+from teleop_sim.core.environments.base import (
+    _D_NORMAL,
+    _D_POSITION,
+    _D_SIZE,
+    Vec2,
+    Vec3,
+    _Compliant,
+    _element,
+    _place,
+    _set_box,
+    _set_contact,
+    _set_moving_body,
+    _set_slide,
+    surface,
+)
+from teleop_sim.core.environments.registry import register
+
+
+class Sponge(_Compliant):
+    """Dishwashing sponge: compliant block, visibly pushed back (Yokokohji Sec. VII, task 3).
+
+    The paper gives no values (chosen, README.md). The block bottoms out at ``travel``.
+    """
+
+    kind: Literal["sponge"] = "sponge"
+    position: Vec3 = Field((0.08, 0.0, 0.0), description=_D_POSITION)
+    normal: Vec3 = Field((-1.0, 0.0, 0.0), description=_D_NORMAL)
+    size: Vec2 = Field((0.045, 0.035), description=_D_SIZE)
+    friction: float = Field(0.8, ge=0, description="foam on the tip [-]")
+    stiffness: float = Field(300.0, gt=0, description="sponge stiffness [N/m]")
+    damping: float = Field(5.0, ge=0, description="sponge damping [N·s/m]")
+    thickness: float = Field(0.03, ge=0.005, description="block thickness [m]")
+    travel: float = Field(0.024, gt=0, description="compression at which it bottoms out [m]")
+
+    @model_validator(mode="after")
+    def _travel_within_block(self) -> Sponge:
+        if self.travel > self.thickness:
+            raise ValueError(
+                f"travel = {self.travel} m exceeds thickness = {self.thickness} m; the sponge "
+                "cannot compress by more than its thickness"
+            )
+        return self
+
+
+_SCOUR = 0.003  # thickness of the sponge's green scouring layer (visual only) [m]
+
+
+def _build_sponge(child: mujoco.MjSpec, cfg: Sponge) -> None:
+    k = cfg.kind
+    _place(_element(child.body, "sponge", k), cfg)
+    sy, sz = cfg.size
+    half = (cfg.thickness / 2, sy, sz)
+    _set_moving_body(_element(child.body, "block", k), cfg, half, float(child.option.timestep))
+    _set_slide(_element(child.joint, "compression", k), cfg)
+    foam = (cfg.thickness - _SCOUR) / 2
+    _set_box(_element(child.geom, "foam_visual", k), (foam, sy, sz), (foam, 0.0, 0.0))
+    _set_box(
+        _element(child.geom, "scour_visual", k),
+        (_SCOUR / 2, sy, sz),
+        (cfg.thickness - _SCOUR / 2, 0.0, 0.0),
+    )
+    collision = _element(child.geom, "block_collision", k)
+    _set_box(collision, half, (half[0], 0.0, 0.0))
+    _set_contact(collision, cfg.friction)
+    _set_box(
+        _element(child.geom, "holder_visual", k),
+        (0.005, sy + 0.01, sz + 0.01),
+        (cfg.thickness + cfg.travel + 0.005, 0.0, 0.0),
+    )
+
+
+register(Sponge, attach=surface(_build_sponge),
+         linear=lambda c: (Impedance(c.mass, c.damping, c.stiffness),
+                           f"sponge in contact: plate {c.mass:g} kg + {c.damping:g} N·s/m + "
+                           f"{c.stiffness:g} N/m (one-sided in the simulation)"))
