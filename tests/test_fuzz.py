@@ -37,7 +37,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from teleop_sim.apps.cli import main
-from teleop_sim.core.paths import scenarios_dir
+from teleop_sim.core.paths import shipped_scenarios
 from teleop_sim.core.scenario import dump_toml, read_toml
 
 settings.register_profile(
@@ -53,8 +53,8 @@ EXAMPLES = {"ci": (25, 25, 25), "long": (5000, 2500, 2500)}[PROFILE]
 
 RUN_SECONDS = 0.05
 RUN_ALARM_S = 120.0  # wall clock for one 0.05 s run (a few seconds normally, 2 shared cores)
-SHIPPED = sorted(p.stem for p in scenarios_dir().glob("*.toml"))
-RAW = {name: read_toml(scenarios_dir() / f"{name}.toml") for name in SHIPPED}
+SHIPPED = sorted(shipped_scenarios())  # the papers' cases and scenarios/examples/
+RAW = {name: read_toml(shipped_scenarios()[name]) for name in SHIPPED}
 WORK = Path(tempfile.mkdtemp(prefix="teleop-fuzz-"))
 NOT_CSV = WORK / "not_a_table.bin"
 NOT_CSV.write_bytes(bytes(range(256)) * 4)
@@ -80,7 +80,7 @@ values = st.recursive(
     max_leaves=6,
 )
 bad_files = st.sampled_from(["does/not/exist.csv", str(NOT_CSV), "", ".", "../", "/",
-                             str(scenarios_dir() / "default.toml")])
+                             str(shipped_scenarios()["default"])])
 
 
 def _paths(node: Any, prefix: tuple = ()) -> Iterator[tuple]:
@@ -137,7 +137,7 @@ def mutants(draw: Any) -> tuple[str, dict]:
 def byte_mutants(draw: Any) -> bytes:
     """A shipped scenario's bytes: truncated, with random bytes spliced in, or random."""
     name = draw(st.sampled_from(SHIPPED))
-    text = (scenarios_dir() / f"{name}.toml").read_bytes()
+    text = shipped_scenarios()[name].read_bytes()
     op = draw(st.sampled_from(["truncate", "splice", "invalid_utf8", "random"]))
     if op == "truncate":
         return text[: draw(st.integers(0, len(text)))]

@@ -105,6 +105,9 @@ def test_dump_toml_round_trips(tmp_path: Path) -> None:
 
 
 def test_every_shipped_scenario_validates() -> None:
-    for path in sorted((REPO / "scenarios").glob("*.toml")):
+    from teleop_sim.core.paths import shipped_scenarios
+
+    assert {"default", "imaida_stability_map"} <= set(shipped_scenarios())  # examples/
+    for path in shipped_scenarios().values():
         sc = load_scenario(path)
         assert sc.name, path

@@ -26,6 +26,8 @@ from teleop_sim.engine.system import run
 from .conftest import REPO, scenario_dict
 
 SCENARIOS = REPO / "scenarios"
+# every shipped file: the papers' cases and scenarios/examples/
+SHIPPED = sorted([*SCENARIOS.glob("*.toml"), *(SCENARIOS / "examples").glob("*.toml")])
 SLOW_TICKS = 20_000
 
 # File names the issues fix as part of the interface (teleop-sim run <name> resolves them).
@@ -61,7 +63,7 @@ def _ticks(path: Path) -> int:
 def _params() -> list[Any]:
     return [
         pytest.param(p, id=p.stem, marks=[pytest.mark.slow] if _ticks(p) >= SLOW_TICKS else [])
-        for p in sorted(SCENARIOS.glob("*.toml"))
+        for p in SHIPPED
     ]
 
 
@@ -82,14 +84,24 @@ def expectation_problems(result: Any) -> list[str]:
 
 
 def test_the_interface_scenarios_are_shipped() -> None:
-    shipped = {p.stem for p in SCENARIOS.glob("*.toml")}
+    shipped = {p.stem for p in SHIPPED}
     assert not set(REQUIRED) - shipped, f"missing: {sorted(set(REQUIRED) - shipped)}"
+
+
+def test_the_folder_holds_paper_cases_only() -> None:
+    # scenarios/README.md: the top folder is the five papers' cases; anything else is an example
+    papers = ("imaida_", "cho_park_", "do_namerikawa_", "delgado_", "yokokohji_")
+    others = [p.name for p in SCENARIOS.glob("*.toml") if not p.stem.startswith(papers)]
+    assert not others, f"not a paper case (move it to scenarios/examples/): {others}"
+    examples = (SCENARIOS / "examples" / "README.md").read_text(encoding="utf-8")
+    for p in (SCENARIOS / "examples").glob("*.toml"):
+        assert f"`{p.name}`" in examples, f"{p.name} is not in scenarios/examples/README.md"
 
 
 def test_scenario_names_are_unique() -> None:
     # each run writes OUT/<name>/: two files with one name would overwrite each other's output
     names: dict[str, str] = {}
-    for path in sorted(SCENARIOS.glob("*.toml")):
+    for path in SHIPPED:
         name = tomllib.loads(path.read_text(encoding="utf-8"))["scenario"]["name"]
         assert name not in names, f"{path.name} and {names[name]} are both named '{name}'"
         names[name] = path.name

@@ -32,8 +32,20 @@ def models_dir() -> Path:
 
 
 def scenarios_dir() -> Path:
-    """Folder holding the shipped scenario TOML files."""
+    """Folder holding the shipped scenario TOML files: the papers' cases, and ``examples/``."""
     return _data_dir("scenarios")
+
+
+#: sub-folder of :func:`scenarios_dir` holding the shipped scenarios that are not paper cases
+EXAMPLES = "examples"
+
+
+def shipped_scenarios() -> dict[str, Path]:
+    """Every shipped scenario by bare name: the papers' cases (``scenarios/*.toml``) and the
+    examples (``scenarios/examples/*.toml``), sorted by name."""
+    root = scenarios_dir()
+    files = [*root.glob("*.toml"), *(root / EXAMPLES).glob("*.toml")]
+    return {p.stem: p for p in sorted(files, key=lambda p: p.stem)}
 
 
 def arm_file(name: str) -> Path:

@@ -393,12 +393,12 @@ def resolve_scenario_path(path: str | Path) -> Path:
     p = Path(path)
     if p.exists() or p.suffix == ".toml" or len(p.parts) > 1:
         return p
-    from teleop_sim.core.paths import scenarios_dir
+    from teleop_sim.core.paths import shipped_scenarios
 
-    shipped = scenarios_dir() / f"{p.name}.toml"
-    if shipped.is_file():
-        return shipped
-    known = sorted(f.stem for f in scenarios_dir().glob("*.toml"))
+    files = shipped_scenarios()  # the papers' cases and the examples
+    if p.name in files:
+        return files[p.name]
+    known = sorted(files)
     close = difflib.get_close_matches(p.name, known, n=1)
     hint = f"; did you mean '{close[0]}'?" if close else ""
     raise ScenarioError(f"no scenario file or shipped scenario named '{path}'{hint}")

@@ -18,11 +18,11 @@ def run(args: argparse.Namespace) -> int:
     from teleop_sim.core.arms import list_arms
     from teleop_sim.core.controllers.registry import list_controllers
     from teleop_sim.core.environments import list_environments
-    from teleop_sim.core.paths import scenarios_dir
+    from teleop_sim.core.paths import shipped_scenarios
     from teleop_sim.core.scenario import read_toml
 
     print("scenarios:")
-    for f in sorted(scenarios_dir().glob("*.toml")):
+    for f in shipped_scenarios().values():  # paper cases and scenarios/examples/
         desc = read_toml(f).get("scenario", {}).get("description", "")
         print(f"  {f.stem:32s} {desc}")
     print("arms:\n  " + "\n  ".join(list_arms()))
