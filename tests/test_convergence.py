@@ -96,17 +96,17 @@ DELGADO = [
 # ratio of the two residuals is 20 (±20 %), i.e. the error goes to zero linearly.
 FIRST_ORDER_ONLY = {("yokokohji_fig8_case2", 100.0, "max_position_error")}
 
-# Known deviation, not from the exchange (a one-tick zero delay gives the same) nor from the
-# physics (test_task2_plate_converges_in_the_physics_step): task 2 with κ = 0.8 holds the rigid
-# plate steadily at the paper's 1.68 ms sampling, but sampled faster it bounces off the plate
-# (test_task2_kappa08_bounces_when_sampled_faster): at Δt/20 (84 µs, physics 21 µs) the slave force
-# goes 0 to 4800 N, off the plate in 99 % of the ticks over 1.5-3 s. The scheme feeds κM̄ẍ_ms back
-# through a 19.8 Hz filter of the differentiated velocity: after an impact the filter keeps
-# commanding the impact's deceleration for ~1/(2π·19.8 Hz) = 8 ms, which throws the arms back off
-# the plate (positive acceleration feedback of gain κ). κ = 0.4, a 5 Hz filter or the paper's
-# 1.68 ms hold the plate; the paper itself found κ = 0.8 "the actual upper bound ... due to the
-# delay of acceleration signals". A sampled-data controller is not the same law at another period,
-# so this file's Δt → 0 limit is not its 1.68 ms behaviour.
+# Known deviation, not from the exchange (a one-tick zero delay gives the same): task 2 with
+# κ = 0.8 holds the rigid plate steadily as shipped (1.68 ms, 4 physics substeps), but at Δt/20
+# (84 µs, physics 21 µs) it bounces off the plate: slave force 0 to 4800 N, off the plate in 99 %
+# of the ticks over 1.5-3 s. That hold is marginal at any setting
+# (test_task2_kappa08_hold_of_the_plate_is_marginal): the scheme feeds κM̄ẍ_ms back through a
+# 19.8 Hz filter of the differentiated velocity, which keeps commanding an impact's deceleration
+# for ~1/(2π·19.8 Hz) = 8 ms and can throw the arms back off the plate (positive acceleration
+# feedback of gain κ); whether it does depends on the impact's details — sampled faster it
+# bounces, and at 1.68 ms it bounces with 16 or 40 physics substeps. κ = 0.4 and 0.6 hold
+# everywhere tried; the paper found κ = 0.8 "the actual upper bound ... due to the delay of
+# acceleration signals".
 KNOWN = {("yokokohji_task2_plate_kappa08", 1.0): "κ = 0.8 bounces on the rigid plate at Δt/20"}
 
 
@@ -246,17 +246,14 @@ def test_fig8_case2_residual_is_the_force_sample_lag(scale: float) -> None:
     assert np.max(np.abs(e)) > 1e-5  # and it is what the claim measures (1.2e-4 / 2.0e-4 m)
 
 
-TASK2 = ("yokokohji_task2_plate_conventional", "yokokohji_task2_plate_kappa08")
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("name", TASK2)
-def test_task2_plate_converges_in_the_physics_step(name: str) -> None:
+def test_task2_conventional_converges_in_the_physics_step() -> None:
     # The physics of the rigid-plate task converges: the paper's 1.68 ms sampling kept, the
     # physics step 0.42 ms → 21 µs, the file's asserted quantities over the first 3 s (approach,
-    # impact, steady push) within 3 % by the same rules as above. Measured: max(slave.q) 0.15010
-    # / 0.15024 rad, f_s 3.0000 / 3.0000 N·m, max error 1.83 / 2.65 mrad (κ = 0.8; 0.55 % of full
-    # scale, the impact transient) and 25.0006 / 25.0006 mrad (conventional).
+    # impact, steady push) within 3 % by the same rules as above (measured: max(slave.q)
+    # 0.15008 / 0.15011 rad, f_s 3.0000 / 3.0000 N·m, max error 25.0006 / 25.0006 mrad; the same
+    # at every physics step from 1 to 80 substeps). κ = 0.8 is not: see the next test.
+    name = "yokokohji_task2_plate_conventional"
     s = load_scenario(REPO / "scenarios" / f"{name}.toml")
     coarse = run(_variant(s, 1, 1.0, 3.0, control=False))
     fine = run(_variant(s, 20, 1.0, 3.0, control=False))
@@ -272,24 +269,28 @@ def _off_plate(r: Result, t0: float = 1.5, t1: float = 3.0) -> float:
 
 
 @pytest.mark.slow
-def test_task2_kappa08_bounces_when_sampled_faster() -> None:
-    # KNOWN, measured (3 s runs, physics 0.42 ms): at the paper's 1.68 ms κ = 0.8 keeps contact
-    # through the push (never off the plate over 1.5-3 s); sampled at 0.84 ms it bounces, off
-    # the plate in 98.6 % of those ticks (peaks to 3000 N), while at 0.84 ms κ = 0.4 and a 5 Hz
-    # acceleration filter hold it (never off): the acceleration feedback of gain κ through the
-    # 19.8 Hz filter, not the contact. Bounds: 0 ticks off for a held contact; > 50 % for the
-    # bouncing one (a contact lost most of the time, not a flicker).
+def test_task2_kappa08_hold_of_the_plate_is_marginal() -> None:
+    # KNOWN, measured (3 s runs): κ = 0.8 holds the rigid plate or bounces off it depending on
+    # the details of the impact. At the paper's 1.68 ms sampling it holds at 1-10 substeps
+    # (the file: 4, 0.42 ms), at 20 and at 80, but bounces at 16 (105 µs: off the plate in 83 %
+    # of the push's ticks) and 40; sampled at 0.84 ms it bounces (98.6 %), at Δt/20 too (99 %).
+    # Contact constants do not cure it (a harder impedance, 4 ms or a damping ratio 2 each
+    # bounce at some step), κ = 0.4 and 0.6 hold at every one of these settings: the κM̄ẍ_ms
+    # feedback through the 19.8 Hz filter keeps commanding an impact's deceleration for ~8 ms
+    # and can throw the arms back off the plate, a bouncing cycle beside the steady hold — the
+    # paper's "κ = 0.8 was the actual upper bound ... due to the delay of acceleration signals".
+    # Bounds: 0 ticks off for a hold; > 50 % for a bounce (contact lost most of the time).
     s = load_scenario(REPO / "scenarios" / "yokokohji_task2_plate_kappa08.toml")
 
-    def at(period: float, **scheme: float) -> Result:
-        c = {**s.controller, "scheme": {**s.controller["scheme"], **scheme}}
-        if "cutoff" in scheme:
-            c["scheme"].pop("cutoff")
-            c["acceleration"] = {**c["acceleration"], "cutoff": scheme["cutoff"]}
-        meta = s.scenario.model_copy(update={"control_period": period, "duration": 3.0})
-        return run(s.model_copy(update={"scenario": meta, "controller": c}))
+    def at(period: float, physics: float, kappa: float = 0.8) -> float:
+        c = {**s.controller, "scheme": {**s.controller["scheme"], "kappa": kappa}}
+        meta = s.scenario.model_copy(update={"control_period": period,
+                                             "physics_timestep": physics, "duration": 3.0})
+        return _off_plate(run(s.model_copy(update={"scenario": meta, "controller": c})))
 
-    assert _off_plate(at(0.00168)) == 0.0
-    assert _off_plate(at(0.00084)) > 0.5
-    assert _off_plate(at(0.00084, kappa=0.4)) == 0.0
-    assert _off_plate(at(0.00084, cutoff=5.0)) == 0.0
+    assert at(0.00168, 0.00042) == 0.0  # the file
+    assert at(0.00168, 0.000105) > 0.5
+    assert at(0.00084, 0.00042) > 0.5
+    for kappa in (0.4, 0.6):
+        assert at(0.00168, 0.000105, kappa) == 0.0, kappa
+        assert at(0.00084, 0.00042, kappa) == 0.0, kappa
