@@ -281,7 +281,7 @@ def test_yokokohji_task2_position_error_at_contact() -> None:
     # position error between the master and slave arms is almost zero even when the slave arm
     # collides with the object." Steady push (t = 2-3 s, 10 N): mean |θ_m − θ_s| conventional
     # 0.0250 rad (= F/(K_p l2²), the servo's deflection), proposed 7.7e-8 rad; required ratio
-    # < 1 %. Whole run, the impact included: maxima 0.0250 vs 0.00188 rad; required < 10 %.
+    # < 1 %. Whole run, the impact included: maxima 0.0250 vs 0.00183 rad; required < 10 %.
     conv, prop = _task("task2_plate", "conventional"), _task("task2_plate", "kappa08")
 
     def steady(r: Result) -> float:
