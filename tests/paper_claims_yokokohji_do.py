@@ -151,7 +151,8 @@ def test_yokokohji_fig8_case3_is_the_intervening_impedance() -> None:
     # arms' inertia is cancelled with a one-step-old acceleration. The fit reads that term,
     # ≈ (2m − m̂) Δt x⃛_ms, as damping (for a periodic motion x⃛ projects on ẋ with
     # −‖ẍ‖²/‖ẋ‖²): asserted, the fit equals (m̂, b̂) plus the least squares of that term to
-    # 1e-9 (measured 1e-14: nothing else biases it). So b̂ converges as Δt → 0 only: the same
+    # 1e-9 (the relation holds to 2e-14 N of a 2.7 N f_m − f_s: nothing else biases the fit).
+    # So b̂ converges as Δt → 0 only: the same
     # file at Δt/20 (the convergence tests' reference, 50 µs) gives b̂ = 0.988 (3 %, their
     # tolerance; m̂ 2.000: 1 %), and the bias scales with Δt — (1 − b̂(Δt)) / (1 − b̂(Δt/20))
     # = 20 within 20 % (measured 19.8); an O(1) error or one of another order would miss this.

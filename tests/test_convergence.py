@@ -224,10 +224,10 @@ def test_fig8_case2_residual_is_the_force_sample_lag(scale: float) -> None:
     # FIRST_ORDER_ONLY's cause, as an identity on the 1 ms run: with e = x_m − x_s, (65) − (66)
     # and the arms' dynamics give ë + k1 ė + k2 e = (2/m)(f_ms − f̃_ms), f_ms = (f_m + f_s)/2 the
     # forces during each physics step (recorded master.f, slave.f) and f̃_ms what the controllers
-    # used (their traces ctrl.f: the same forces one step earlier). Measured to 4e-15 of the
-    # forcing, so nothing else (exchange, accelerations, integration) opens the error; bound
-    # 1e-9 of the forcing's peak (round-off). And that forcing is first order: its peak is
-    # (2/m) max|Δf| with Δf the tick-to-tick change of f_ms.
+    # used (their traces ctrl.f: the same forces one step earlier). Measured: residual 4e-15
+    # against a forcing peak of 1.3e-2 / 2.1e-2 m/s², so nothing else (exchange, accelerations,
+    # integration) opens the error; bound 1e-9 of the forcing's peak (round-off). And that
+    # forcing is first order: its peak is (2/m) max|Δf| with Δf the tick-to-tick change of f_ms.
     s = load_scenario(REPO / "scenarios" / "yokokohji_fig8_case2.toml")
     scheme = s.controller["scheme"]
     k1, k2, m = scheme["k1"], scheme["k2"], s.master.params["mass"]
