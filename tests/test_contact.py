@@ -118,6 +118,17 @@ def _commanded_force(result: Result, ticks: np.ndarray) -> np.ndarray:
     return out
 
 
+def _operation(result: Result) -> tuple[np.ndarray, np.ndarray]:
+    """(‖slave.f‖ per tick, the contact ticks from the first touch to completion: the peg's
+    centre within 0.5 mm of the hole's bottom)."""
+    cfg = result.scenario.slave.environment
+    f = np.linalg.norm(result.arrays["slave.f"], axis=1)
+    contact = (peg_gaps(result) < NEAR).any(axis=1)
+    done = int(np.flatnonzero(result.arrays["slave.x"][:, 1] >= cfg.bottom_y - PEG_RADIUS
+                              - 5e-4)[0])
+    return f, np.flatnonzero(contact & (np.arange(f.size) <= done))
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("case", [2, 4])
 def test_peg_operation_tail_is_the_commanded_press(case: int) -> None:
@@ -132,19 +143,20 @@ def test_peg_operation_tail_is_the_commanded_press(case: int) -> None:
     # the motors command, |J⁻ᵀ τ_s| (measured ≤ 2 % / ≤ 8 %: the arm's 0.05 N·m joint friction);
     # the command itself spans ~2× over the window (1.95× / 1.90×, bound > 1.8×), so a contact
     # that transmitted it exactly would sit on the 2× line; and the ratio does not depend on
-    # the physics step (2.08 / 2.09 / 2.10 at 1 / 0.25 / 0.1 ms for case 2, measured). The
-    # median is low because the window holds light brushes of the hole's sides (0.85 N).
+    # the physics step (2.08 / 2.09 / 2.10 at 1 / 0.25 / 0.1 ms for case 2; asserted at
+    # 0.25 ms). The median is low because the window holds light brushes of the hole's sides
+    # (0.85 N).
     result = shipped(f"imaida_peg_case{case}")
-    cfg = result.scenario.slave.environment
-    f = np.linalg.norm(result.arrays["slave.f"], axis=1)
-    contact = (peg_gaps(result) < NEAR).any(axis=1)
-    done = int(np.flatnonzero(result.arrays["slave.x"][:, 1] >= cfg.bottom_y - PEG_RADIUS
-                              - 5e-4)[0])
-    operation = np.flatnonzero(contact & (np.arange(f.size) <= done))
+    f, operation = _operation(result)
     median = np.median(f[operation])
     ratio = np.percentile(f[operation], 99) / median
-    print(f"case {case}: p99 / median over the operation {ratio:.3f}")
+    finer = _operation(run(load_scenario(REPO / "scenarios" / f"imaida_peg_case{case}.toml",
+                                         overrides=["scenario.physics_timestep=0.00025"])))
+    ratio_finer = np.percentile(finer[0][finer[1]], 99) / np.median(finer[0][finer[1]])
+    print(f"case {case}: p99 / median over the operation {ratio:.3f}, {ratio_finer:.3f} at 0.25 ms")
     assert 2.0 < ratio < 2.25  # the measured deviation (2.08 / 2.12)
+    # not the solver's: a 4× finer physics step gives it within 2 % (measured 2.09 / 2.11)
+    assert ratio_finer == pytest.approx(ratio, rel=0.02)
     tail = operation[f[operation] > 2.0 * median]
     static = np.linalg.norm(result.arrays["slave.xd"][tail], axis=1) < 2e-3
     assert static.mean() >= 0.95
