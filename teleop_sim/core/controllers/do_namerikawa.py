@@ -345,8 +345,10 @@ class _FR4CSide(SiteController):
         n0, n1 = self._nle.tolist()
 
         fwx, fwy, _ = self.view.force_world().tolist()
-        # own force in the paper's sign: F_op = −(force on the hand), F_e = force on the tool
-        fx, fy = -sg * fwx, -sg * fwy
+        # own force in the base's convention, which is the paper's: F_op = the operator's force
+        # on the master = −(force on the hand), F_e = the slave's force on the environment
+        fsg = self.force_sign  # = −σ
+        fx, fy = fsg * fwx, fsg * fwy
 
         # the peer's packet: z, ż, its force, its tick stamp (layout checked in __init__)
         zhx, zhy, vhx, vhy, fhx, fhy, stamp = inbox.tolist()
