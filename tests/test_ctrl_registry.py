@@ -43,5 +43,18 @@ def test_per_joint_gains_are_named_with_their_index(tmp_path) -> None:
         teleop_sim.load_scenario("imaida_peg_case2", overrides=["controller.D2_s=[nan, 1.0]"])
     sc = teleop_sim.load_scenario("imaida_peg_case2", overrides=["controller.K_s=[1.0, 2.0, 3.0]"])
     with pytest.raises(ScenarioError, match=r"key 'controller\.K_s': K_s = \[1\.0, 2\.0, 3\.0\] "
-                                            r"has 3 values; the arm has 2 joints"):
+                                            r"has 3 values; there are 2 joints"):
         teleop_sim.System.build(sc)
+
+
+def test_task_space_diagonal_gains_are_named_with_their_axis() -> None:
+    """fr4c_impedance's [x, y] gains go through the same per-entry check."""
+    import pytest
+
+    from teleop_sim.core.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match=r"key 'controller\.Kp_m\[1\]': found -2\.0"):
+        teleop_sim.load_scenario("do_namerikawa_free", overrides=["controller.Kp_m=[1.0, -2.0]"])
+    with pytest.raises(ScenarioError, match=r"key 'controller\.Kd_s'.*there are 2 task axes"):
+        teleop_sim.load_scenario("do_namerikawa_free",
+                                 overrides=["controller.Kd_s=[1.0, 2.0, 3.0]"])

@@ -230,13 +230,14 @@ class ParamError(ValueError):
 
 
 def joint_values(name: str, value: float | Sequence[float], n: int | None = None, *,
-                 minimum: float | None = 0.0, strict: bool = False) -> list[float]:
+                 minimum: float | None = 0.0, strict: bool = False,
+                 axes: str = "joints") -> list[float]:
     """A gain given once for every joint or as one value per joint, checked entry by entry.
 
     Returns the per-joint values (n of them when ``n`` is given: a single value is repeated).
     Raises :class:`ParamError` naming the entry (``K_m[1] must be >= 0``) for a non-finite value
     or one below ``minimum`` (``strict``: at or below), and naming the gain when it has neither
-    one value nor n.
+    one value nor n (``axes`` says what the n values are for: the arm's joints, or task axes).
     """
     listed = isinstance(value, (list, tuple))
     vals = [float(v) for v in value] if listed else [float(value)]  # type: ignore[union-attr]
@@ -248,8 +249,8 @@ def joint_values(name: str, value: float | Sequence[float], n: int | None = None
             raise ParamError(key, f"must be {'>' if strict else '>='} {minimum:g}")
     if n is not None and len(vals) != n:
         if len(vals) != 1:
-            raise ParamError(name, f"= {list(vals)} has {len(vals)} values; the arm has {n} "
-                                   f"joints: give one value for all or {n}")
+            raise ParamError(name, f"= {list(vals)} has {len(vals)} values; there are {n} "
+                                   f"{axes}: give one value for all or {n}")
         vals = vals * n
     return vals
 

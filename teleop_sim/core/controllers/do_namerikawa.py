@@ -67,6 +67,7 @@ from teleop_sim.core.controllers.base import (
     PairContext,
     SiteContext,
     SiteController,
+    joint_values,
 )
 from teleop_sim.core.controllers.registry import register
 from teleop_sim.core.controllers.task_space import parallel_z_hinges as _parallel_z_hinges
@@ -82,14 +83,9 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 def _diag(name: str, value: Diag) -> tuple[float, float]:
-    vals = [float(v) for v in (value if isinstance(value, list) else [value])]
-    if len(vals) == 1:
-        vals = vals * 2
-    if len(vals) != 2:
-        raise ValueError(f"{name} = {value}: expected one value or two [x, y]")
-    if any(not math.isfinite(v) or v < 0 for v in vals):
-        raise ValueError(f"{name} = {value}: expected finite values >= 0")
-    return vals[0], vals[1]
+    """(x, y) of a diagonal gain, each entry finite and >= 0 (errors name ``Kp_m[1]``)."""
+    x, y = joint_values(name, value, 2, axes="task axes [x, y]")
+    return x, y
 
 
 # ----------------------------------------------------------------------------------------------
