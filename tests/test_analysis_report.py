@@ -233,3 +233,16 @@ def test_every_family_registers_its_linear_model_or_why_not():
             with pytest.raises(ConfigError, match="no linear frequency-domain model: "):
                 model_from_scenario(_scenario(controller={"kind": f.kind, **(
                     {"inner": {"kind": "pd", "K": 1.0}} if f.kind == "tdpa" else {})}))
+
+
+def test_a_compliant_wall_is_analysed_with_its_simulated_plate_mass():
+    # an elastic wall with the default (unset) plate mass: analyze uses the plate the simulation
+    # builds, plate_mass at the physics timestep (10 g here), not a missing value
+    from teleop_sim.core.environments import plate_mass
+
+    sc = load_scenario("imaida_sim_case2", overrides=['slave.environment={ kind = "elastic_wall" }'])
+    r = analyze_scenario(sc)
+    m = plate_mass(sc.slave.environment, sc.scenario.physics_timestep)
+    assert m == 0.01
+    assert r["environment_model"].startswith(f"elastic_wall in contact: plate {m:g} kg")
+    assert r["Jp"] > 0 and r["Jf"] > 0

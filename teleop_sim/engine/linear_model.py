@@ -20,8 +20,9 @@ only gathers the plain inputs:
 - operator impedance Z_G = the hand's (mass, damping, stiffness) (Imaida eq. 3);
 - environment Z_L: a grasped object is exactly m_w s + b_w + c_w/s; a rigid plate is Z_L = ∞;
   elastic wall, sponge and rubber wall are one-sided, and are analysed *in contact* as their
-  plate mass + spring-damper; free space is Z_L = 0; other environments are not linear
-  (J_p, J_f are then given for the free and rigid limits only).
+  plate mass (the simulated one: ``plate_mass`` at the physics timestep) + spring-damper;
+  free space is Z_L = 0; other environments are not linear (J_p, J_f are then given for the
+  free and rigid limits only). Each kind registers its load (``environments.registry``).
 """
 
 from __future__ import annotations
@@ -156,7 +157,7 @@ def environment_load(scenario: Any) -> tuple[Load | None, str]:
         return "free", "free space (Z_L = 0)"
     linear = registry.get(env.kind).linear  # the kind's own linear load, if it has one
     if linear is not None:
-        return linear(env)
+        return linear(env, scenario.scenario.physics_timestep)
     return None, f"{env.kind} is not linear: J_p, J_f only for the free and rigid limits"
 
 

@@ -159,6 +159,18 @@ class _Compliant(_Surface):
 
 
 
+def compliant_load(cfg: _Compliant, dt: float) -> tuple[Any, str]:
+    """Z_L of a compliant object *in contact*, for ``teleop-sim analyze``: its moving plate
+    (:func:`plate_mass` at the world's timestep ``dt`` in s, so the default plate is analysed
+    as simulated) plus its spring-damper, m s + b + k/s (kg, N·s/m, N/m)."""
+    from teleop_sim.core.analysis.twoport import Impedance
+
+    m = plate_mass(cfg, dt)
+    return (Impedance(m, cfg.damping, cfg.stiffness),
+            f"{cfg.kind} in contact: plate {m:g} kg + {cfg.damping:g} N·s/m + "
+            f"{cfg.stiffness:g} N/m (one-sided in the simulation)")
+
+
 def list_environments() -> list[str]:
     """Names of the shipped environment files (``models/environments/<name>.xml``)."""
     return sorted(p.stem for p in (models_dir() / "environments").glob("*.xml"))

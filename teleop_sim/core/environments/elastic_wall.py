@@ -7,7 +7,6 @@ from typing import Literal
 import mujoco
 from pydantic import Field
 
-from teleop_sim.core.analysis.twoport import Impedance
 from teleop_sim.core.environments.base import (
     _D_FRICTION,
     _D_NORMAL,
@@ -22,6 +21,7 @@ from teleop_sim.core.environments.base import (
     _set_contact,
     _set_moving_body,
     _set_slide,
+    compliant_load,
     surface,
 )
 from teleop_sim.core.environments.registry import register
@@ -65,6 +65,4 @@ def _build_elastic_wall(child: mujoco.MjSpec, cfg: ElasticWall) -> None:
 
 
 register(ElasticWall, attach=surface(_build_elastic_wall),
-         linear=lambda c: (Impedance(c.mass, c.damping, c.stiffness),
-                           f"elastic_wall in contact: plate {c.mass:g} kg + {c.damping:g} N·s/m + "
-                           f"{c.stiffness:g} N/m (one-sided in the simulation)"))
+         linear=compliant_load)

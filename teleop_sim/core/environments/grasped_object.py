@@ -178,6 +178,6 @@ PAPER_OBJECTS: dict[str, GraspedObject] = {
 
 register(GraspedObject, attach=_attach_grasped, runtime=build_grasped_runtime,
          surface=False,
-         linear=lambda c: (Impedance(c.mass, c.damping, c.stiffness),
+         linear=lambda c, dt: (Impedance(c.mass, c.damping, c.stiffness),
                            f"grasped object m_w s + b_w + c_w/s ({c.mass:g}, {c.damping:g}, "
                            f"{c.stiffness:g})"))

@@ -14,9 +14,10 @@ built and run::
   EnvironmentRuntime`);
 - ``surface``: whether the kind has a face the tool can touch (the initial-state check measures
   the distance to it);
-- ``linear(cfg) -> (Z_L, description)`` (optional): the load ``teleop-sim analyze`` puts on the
-  slave port (an :class:`~teleop_sim.core.analysis.twoport.Impedance`, ``"rigid"`` or
-  ``"free"``); without it the analysis gives J_p, J_f for the free and rigid limits only.
+- ``linear(cfg, dt) -> (Z_L, description)`` (optional; dt the physics timestep, s): the load
+  ``teleop-sim analyze`` puts on the slave port (an
+  :class:`~teleop_sim.core.analysis.twoport.Impedance`, ``"rigid"`` or ``"free"``); without it
+  the analysis gives J_p, J_f for the free and rigid limits only.
 
 The scenario's config union (``EnvironmentConfig``), the build dispatch and the tests' list of
 kinds are all read from here.
@@ -40,7 +41,7 @@ class EnvironmentKind:
     attach: Callable[..., None]
     runtime: Callable[..., Any] | None = None
     surface: bool = True
-    linear: Callable[[Any], tuple[Any, str]] | None = None
+    linear: Callable[[Any, float], tuple[Any, str]] | None = None
 
 
 _KINDS: dict[str, EnvironmentKind] = {}
@@ -48,7 +49,7 @@ _KINDS: dict[str, EnvironmentKind] = {}
 
 def register(config: type[BaseModel], *, attach: Callable[..., None],
              runtime: Callable[..., Any] | None = None, surface: bool = True,
-             linear: Callable[[Any], tuple[Any, str]] | None = None) -> EnvironmentKind:
+             linear: Callable[[Any, float], tuple[Any, str]] | None = None) -> EnvironmentKind:
     """Register the kind of ``config`` (its ``kind`` field's default) with its build and run."""
     kind = config.model_fields["kind"].default
     if not isinstance(kind, str):  # pragma: no cover - a programming error in a new kind

@@ -53,4 +53,4 @@ def _build_rigid_plate(child: mujoco.MjSpec, cfg: RigidPlate) -> None:
 
 
 register(RigidPlate, attach=surface(_build_rigid_plate),
-         linear=lambda c: ("rigid", "rigid plate (Z_L = ∞)"))
+         linear=lambda c, dt: ("rigid", "rigid plate (Z_L = ∞)"))

@@ -7,7 +7,6 @@ from typing import Literal
 import mujoco
 from pydantic import Field, model_validator
 
-from teleop_sim.core.analysis.twoport import Impedance
 from teleop_sim.core.environments.base import (
     _D_NORMAL,
     _D_POSITION,
@@ -21,6 +20,7 @@ from teleop_sim.core.environments.base import (
     _set_contact,
     _set_moving_body,
     _set_slide,
+    compliant_load,
     surface,
 )
 from teleop_sim.core.environments.registry import register
@@ -80,6 +80,4 @@ def _build_sponge(child: mujoco.MjSpec, cfg: Sponge) -> None:
 
 
 register(Sponge, attach=surface(_build_sponge),
-         linear=lambda c: (Impedance(c.mass, c.damping, c.stiffness),
-                           f"sponge in contact: plate {c.mass:g} kg + {c.damping:g} N·s/m + "
-                           f"{c.stiffness:g} N/m (one-sided in the simulation)"))
+         linear=compliant_load)
