@@ -170,6 +170,8 @@ def test_udp_device_session_replays_bit_for_bit(tmp_path):
     assert np.ptp(x) > 0.005 and np.any(muscle != 0)
     metrics = json.loads((session / "metrics.json").read_text())
     assert metrics["expectations"] == []  # the scripted operator's claims are not the person's
+    dev = metrics["live"]["device"]  # what the device was: its hello, the packets
+    assert dev["max_force_n"] == 3.3 and dev["rate_hz"] == 1000.0 and dev["received"] > 1000
 
     assert main(["run", str(session / "scenario.toml"), "--out", str(tmp_path / "replay"),
                  "--quiet"]) == 0

@@ -65,3 +65,21 @@ def test_the_source_drives_the_master():
     qdd = res["master.qdd"][:20, 0]
     assert qdd[0] == pytest.approx(2.0, abs=1e-12)
     assert np.all((qdd[1:] < 2.0) & (qdd[1:] > 2.0 - 0.045))
+
+
+def test_a_csv_profile_is_parsed_once_per_file_version(tmp_path):
+    """A replayed session's profile is evaluated once per chunk of ticks: the table is parsed
+    once per file version (a changed file is parsed again), and the values are the same."""
+    from teleop_sim.core.operator import profiles
+
+    f = tmp_path / "force.csv"
+    f.write_text("t,f0\n0.0,1.0\n1.0,3.0\n")
+    prof = profiles.CsvForce(file=str(f))
+    t = np.array([0.0, 0.5, 1.0])
+    first = prof.local_values(t, None)
+    table = profiles._csv_table(f.resolve(), "x")
+    assert prof.local_values(t, None) == pytest.approx(first) and \
+        profiles._csv_table(f.resolve(), "x") is table  # the same parsed table
+    assert first == pytest.approx([1.0, 2.0, 3.0])
+    f.write_text("t,f0\n0.0,1.0\n1.0,50.0\n")  # another size: another version
+    assert prof.local_values(t, None) == pytest.approx([1.0, 25.5, 50.0])

@@ -317,9 +317,11 @@ def replay_raw(scenario: Any, *, ticks: int, dt: float, with_profile: bool,
     return raw
 
 
-def session_files(outcome: LiveOutcome, folder: Path, *, with_profile: bool) -> None:
+def session_files(outcome: LiveOutcome, folder: Path, *, with_profile: bool,
+                  device: dict | None = None) -> None:
     """Write the session's replay files into ``folder`` (after ``result.save``): the timing in
-    ``metrics.json``, ``operator_force.csv`` (with a device) and the replay ``scenario.toml``."""
+    ``metrics.json``, ``operator_force.csv`` (with a device) and the replay ``scenario.toml``.
+    ``device``: what the device was (``--device``, its info, packet counts), for ``live``."""
     import json
 
     from teleop_sim.core.scenario import dump_toml
@@ -341,5 +343,6 @@ def session_files(outcome: LiveOutcome, folder: Path, *, with_profile: bool) -> 
     summary["timing"] = {k: (v if math.isfinite(v) else None) for k, v in outcome.timing.items()}
     summary["live"] = {"ended_by": outcome.ended_by, "replay": "scenario.toml",
                        "delay_changes": [c for c in outcome.delay_changes
-                                         if c["event"] == "delay_change"]}
+                                         if c["event"] == "delay_change"],
+                       "device": device or {}}
     write_atomic(folder / "metrics.json", json.dumps(summary, indent=2) + "\n")

@@ -109,6 +109,10 @@ def _open_device(kind: str, args: argparse.Namespace):
     return device
 
 
+def _finite(v: float) -> float | None:
+    return float(v) if math.isfinite(v) else None
+
+
 def run(args: argparse.Namespace) -> int:
     from teleop_sim.apps import live
     from teleop_sim.core.devices.coupling import VirtualCoupling
@@ -157,13 +161,20 @@ def run(args: argparse.Namespace) -> int:
         if viewer is not None:
             viewer.close()
             viewer = None
+        device_summary = {"device": args.device}
         if device is not None:
+            info = device.info
+            device_summary.update(name=info.name, dof=info.dof, rate_hz=_finite(info.rate_hz),
+                                  max_force_n=_finite(info.max_force),
+                                  **{k: _finite(v) for k, v in
+                                     getattr(device, "stats", {}).items()})
             device.close()
             device = None
         result = outcome.result
         try:
             result.save(staged)
-            live.session_files(outcome, staged, with_profile=kind != "scenario")
+            live.session_files(outcome, staged, with_profile=kind != "scenario",
+                               device=device_summary)
         except OSError as exc:
             raise outputs.OutputError(f"--out: writing the session into {staged.parent} "
                                       f"failed: {outputs.os_reason(exc)}") from None

@@ -185,9 +185,33 @@ class CsvForce(_Profile):
     def local_values(self, tau: np.ndarray, base_dir: Path | None) -> np.ndarray:
         what = f"csv force profile '{self.file}'"
         path = resolve_data_file(self.file, base_dir, what=what)
+        return _interp_table(_csv_table(path, what), tau, self.scale)
+
+
+_CSV_TABLES: dict[tuple[str, int, int], np.ndarray] = {}
+"""Parsed CSV profiles by (path, size, mtime): a run evaluates its profiles once per chunk of
+ticks, and parsing a long table each time (a recorded live session: 29 MB for 10 minutes at
+1 kHz, ~5 s to parse) would dominate the run. A changed file has another key."""
+_CSV_CACHE_SIZE = 4
+
+
+def _csv_table(path: Path, what: str) -> np.ndarray:
+    """The checked table of a CSV profile, parsed once per file version (read-only array)."""
+    try:
+        st = path.stat()
+        key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
+    except OSError:
+        key = None  # read_numeric_csv reports what is wrong with the path
+    table = _CSV_TABLES.get(key) if key is not None else None
+    if table is None:
         table = read_numeric_csv(path, what=what, min_columns=2)
         check_increasing(table[:, 0], what=what)
-        return _interp_table(table, tau, self.scale)
+        table.setflags(write=False)
+        if key is not None:
+            while len(_CSV_TABLES) >= _CSV_CACHE_SIZE:
+                _CSV_TABLES.pop(next(iter(_CSV_TABLES)))
+            _CSV_TABLES[key] = table
+    return table
 
 
 ForceProfileConfig = Annotated[
