@@ -282,6 +282,8 @@ def init(self, *a, **k):
     elif what == "pause":
         self.keys.put(live_viewer.KEY_SPACE)
         threading.Timer(0.3, self.keys.put, (live_viewer.KEY_SPACE,)).start()
+    elif what == "close":  # what the window's close button does: the viewer exits
+        threading.Timer(0.5, self.handle.close).start()
 live_viewer.LiveViewer.__init__ = init
 sys.exit(main(sys.argv[2:]))
 """
@@ -303,6 +305,13 @@ sys.exit(main(sys.argv[2:]))
                               runs[same] / "record.h5") == [], same
     events = {k: [e["event"] for e in json.loads((runs[k] / "metrics.json").read_text())
                   ["events"]] for k in runs}
+    # closing the window ends a 20 s session early; it is saved like any other
+    proc = subprocess.run([sys.executable, "-c", script, "close", "live", "default", "--out",
+                           str(tmp_path / "close"), "--quiet", "--duration", "20"],
+                          capture_output=True, text=True, timeout=120, env=_viewer_env(xvfb))
+    assert proc.returncode == 0, proc.stderr
+    closed = json.loads((tmp_path / "close" / "default" / "metrics.json").read_text())
+    assert closed["live"]["ended_by"] == "window" and 0 < closed["timing"]["ticks"] < 20000
     assert "pause" in events["pause"] and "reset" in events["reset"]
     assert "pause" not in events["nokey"] and "reset" not in events["nokey"]
     with h5py.File(runs["key"] / "record.h5", "r") as f:
