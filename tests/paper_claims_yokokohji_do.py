@@ -151,7 +151,8 @@ def test_yokokohji_fig8_case3_is_the_intervening_impedance() -> None:
     # arms' inertia is cancelled with a one-step-old acceleration. The fit reads that term,
     # ≈ (2m − m̂) Δt x⃛_ms, as damping (for a periodic motion x⃛ projects on ẋ with
     # −‖ẍ‖²/‖ẋ‖²): asserted, the fit equals (m̂, b̂) plus the least squares of that term to
-    # 1e-9 (measured 1e-14: nothing else biases it). So b̂ converges as Δt → 0 only: the same
+    # 1e-9 (the relation holds to 2e-14 N of a 2.7 N f_m − f_s: nothing else biases the fit).
+    # So b̂ converges as Δt → 0 only: the same
     # file at Δt/20 (the convergence tests' reference, 50 µs) gives b̂ = 0.988 (3 %, their
     # tolerance; m̂ 2.000: 1 %), and the bias scales with Δt — (1 − b̂(Δt)) / (1 − b̂(Δt/20))
     # = 20 within 20 % (measured 19.8); an O(1) error or one of another order would miss this.
@@ -281,7 +282,7 @@ def test_yokokohji_task2_position_error_at_contact() -> None:
     # position error between the master and slave arms is almost zero even when the slave arm
     # collides with the object." Steady push (t = 2-3 s, 10 N): mean |θ_m − θ_s| conventional
     # 0.0250 rad (= F/(K_p l2²), the servo's deflection), proposed 7.7e-8 rad; required ratio
-    # < 1 %. Whole run, the impact included: maxima 0.0250 vs 0.00188 rad; required < 10 %.
+    # < 1 %. Whole run, the impact included: maxima 0.0250 vs 0.00183 rad; required < 10 %.
     conv, prop = _task("task2_plate", "conventional"), _task("task2_plate", "kappa08")
 
     def steady(r: Result) -> float:
