@@ -15,9 +15,10 @@ from teleop_sim.apps.commands import (
     live,
     plot,
     run,
+    serve,
     sweep,
     validate,
 )
 
-COMMANDS = (run, live, device, validate, listing, analyze, plot, compare, sweep, bench)
+COMMANDS = (run, serve, live, device, validate, listing, analyze, plot, compare, sweep, bench)
 """The order ``teleop-sim --help`` lists them in."""

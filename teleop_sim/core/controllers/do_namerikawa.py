@@ -67,6 +67,7 @@ from teleop_sim.core.controllers.base import (
     PairContext,
     SiteContext,
     SiteController,
+    joint_values,
 )
 from teleop_sim.core.controllers.registry import register
 from teleop_sim.core.controllers.task_space import parallel_z_hinges as _parallel_z_hinges
@@ -82,14 +83,9 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 def _diag(name: str, value: Diag) -> tuple[float, float]:
-    vals = [float(v) for v in (value if isinstance(value, list) else [value])]
-    if len(vals) == 1:
-        vals = vals * 2
-    if len(vals) != 2:
-        raise ValueError(f"{name} = {value}: expected one value or two [x, y]")
-    if any(not math.isfinite(v) or v < 0 for v in vals):
-        raise ValueError(f"{name} = {value}: expected finite values >= 0")
-    return vals[0], vals[1]
+    """(x, y) of a diagonal gain, each entry finite and >= 0 (errors name ``Kp_m[1]``)."""
+    x, y = joint_values(name, value, 2, axes="task axes [x, y]")
+    return x, y
 
 
 # ----------------------------------------------------------------------------------------------
@@ -345,8 +341,10 @@ class _FR4CSide(SiteController):
         n0, n1 = self._nle.tolist()
 
         fwx, fwy, _ = self.view.force_world().tolist()
-        # own force in the paper's sign: F_op = −(force on the hand), F_e = force on the tool
-        fx, fy = -sg * fwx, -sg * fwy
+        # own force in the base's convention, which is the paper's: F_op = the operator's force
+        # on the master = −(force on the hand), F_e = the slave's force on the environment
+        fsg = self.force_sign  # = −σ
+        fx, fy = fsg * fwx, fsg * fwy
 
         # the peer's packet: z, ż, its force, its tick stamp (layout checked in __init__)
         zhx, zhy, vhx, vhy, fhx, fhy, stamp = inbox.tolist()
