@@ -240,7 +240,8 @@ def test_a_compliant_wall_is_analysed_with_its_simulated_plate_mass():
     # builds, plate_mass at the physics timestep (10 g here), not a missing value
     from teleop_sim.core.environments import plate_mass
 
-    sc = load_scenario("imaida_sim_case2", overrides=['slave.environment={ kind = "elastic_wall" }'])
+    wall = 'slave.environment={ kind = "elastic_wall" }'
+    sc = load_scenario("imaida_sim_case2", overrides=[wall])
     r = analyze_scenario(sc)
     m = plate_mass(sc.slave.environment, sc.scenario.physics_timestep)
     assert m == 0.01
