@@ -423,3 +423,18 @@ def test_rerun_connect_streams_each_chunk_while_running(tmp_path):
     with h5py.File(tmp_path / "out" / "default" / "record.h5", "r") as f:
         assert np.array_equal(streamed["master.q"], f["master.q"][:])
         assert np.allclose(streamed["t"], f["t"][:], rtol=0, atol=1e-9)  # ns timeline
+
+
+def test_rerun_save_writes_the_file_run_writes(tmp_path):
+    """--rerun save: `recording.rrd` at the end, the same series as `run --rerun save`."""
+    from teleop_sim.apps.recording import load_recording
+
+    common = ["--set", "scenario.duration=0.3", "--rerun", "save", "--quiet"]
+    assert main(["run", "default", "--out", str(tmp_path / "run"), *common]) in (0, 1)
+    assert main(["live", "default", "--headless", "--out", str(tmp_path / "live"),
+                 *common]) in (0, 1)
+    a = load_recording(tmp_path / "run" / "default" / "recording.rrd")
+    b = load_recording(tmp_path / "live" / "default" / "recording.rrd")
+    assert sorted(a) == sorted(b) and len(a) > 20
+    for name in a:
+        assert np.array_equal(a[name], b[name], equal_nan=True), name
