@@ -167,11 +167,14 @@ def test_case2_over_remote_local_matches_the_in_process_run(tmp_path):
     for line, rec, sender, receiver in (("forward", "fwd", "master", "slave"),
                                         ("backward", "bwd", "slave", "master")):
         # every packet arrived; its measured delay is 50 ms of emulation plus the network's
+        # (the network part is measured across the two processes' clocks through the offset
+        # estimate, whose error is at most half its ping's round trip: it may read below 0)
+        err = t["clock_rtt_s"] / 2
         d = got[f"channel.{rec}_delay"]
         assert np.all(np.isfinite(d)) and not got[f"channel.{rec}_lost"].any()
-        assert np.all(d >= 0.05) and np.percentile(d, 50) < 0.051
+        assert np.all(d >= 0.05 - err) and np.percentile(d, 50) < 0.051
         assert t[line]["received"] == 4000 and t[line]["rejected_total"] == 0
-        assert 0 < t[line]["network_delay"]["p50_s"] < 0.001  # loopback: µs, not ms
+        assert abs(t[line]["network_delay"]["p50_s"]) < 0.001  # loopback: µs, not ms
         age = got[f"channel.{rec}_age"]
         held = np.flatnonzero(np.isfinite(age))
         assert held.size > 3800 and ticks(age[held]).min() == 51
@@ -185,7 +188,8 @@ def test_case2_over_remote_local_matches_the_in_process_run(tmp_path):
 def test_delgado_internet_runs_split_with_its_bounded_random_delays(tmp_path):
     """``delgado_internet`` (Omni arms, γ-4C, bounded random delays, theory timing) split: the
     emulation draws the scenario's own delays (same seed), so each packet's measured delay is
-    the in-process packet-timing delay plus the loopback's (≥ 0, under 5 ms even under load)."""
+    the in-process packet-timing delay plus the loopback's (≥ 0 up to the clock offset's
+    error, 99 % under 5 ms even under load)."""
     over = ["scenario.duration=3"]
     out = tmp_path / "out"
     proc = subprocess.run(cli("run", "delgado_internet", *sets(over), "--remote", "local",
@@ -199,10 +203,13 @@ def test_delgado_internet_runs_split_with_its_bounded_random_delays(tmp_path):
     ref = teleop_sim.run(teleop_sim.load_scenario(
         "delgado_internet", [*over, 'channel.timing="packet"']))
     assert set(got.arrays) == set(ref.arrays)
+    err = summary["transport"]["clock_rtt_s"] / 2  # the clock offset's error bound
     for rec in ("fwd", "bwd"):
         extra = got[f"channel.{rec}_delay"] - ref[f"channel.{rec}_delay"]
         assert np.all(np.isfinite(extra))
-        assert extra.min() >= 0 and extra.max() < 0.005
+        # the network's part: ≥ 0 up to the offset's error; a few µs, ms at worst when a
+        # process is descheduled between stamping a packet and sending it
+        assert extra.min() >= -err and np.percentile(extra, 99) < 0.005 and extra.max() < 0.5
         assert 0.0 <= ref[f"channel.{rec}_delay"].min()
         assert ref[f"channel.{rec}_delay"].max() <= 0.028 + 1e-12  # h_max
     # the split run computes what the engine computes on its deliveries, bit for bit
@@ -423,7 +430,8 @@ def test_across_two_network_namespaces(tmp_path):
         assert t["forward"]["received"] == 4000 and t["backward"]["received"] == 4000
         got = teleop_sim.load_run(out / "imaida_sim_case2")
         assert_replays(teleop_sim.load_scenario("imaida_sim_case2", CASE2), got)
-        assert np.all(got["channel.fwd_delay"] >= 0.05)  # emulation + the veth's delay
+        err = t["clock_rtt_s"] / 2  # the clock offset's error bound
+        assert np.all(got["channel.fwd_delay"] >= 0.05 - err)  # emulation + the veth's delay
     finally:
         for ns in (NS_A, NS_B):
             _ip("netns", "del", ns)
