@@ -41,6 +41,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -140,6 +141,12 @@ class SiteController:
     controller fills at row ``k - self.ctx.k0`` at tick k (e.g. variable damping,
     passivity-observer energy); the engine streams each chunk of rows into the record as
     ``<side>.ctrl.<name>`` and zeroes the buffers for the next chunk.
+
+    The one-joint fast path lives here, in :meth:`values`: a family writes each law once, on
+    the values :meth:`values` gives (a Python float on a one-joint side, the (n,) array
+    otherwise), with elementwise arithmetic only; its writes (``tau[:] = ...``, outbox slices,
+    trace rows) take either. Elementwise float64 arithmetic rounds the same in Python and
+    numpy, so both give the same bits.
     """
 
     layout: Layout = Layout([])
@@ -156,6 +163,12 @@ class SiteController:
         self.force_sign = -1.0 if ctx.side == "master" else 1.0
         self.outbox = np.zeros(layout.width)
         self.traces: dict[str, np.ndarray] = {}
+
+    def values(self, a: np.ndarray) -> Any:
+        """``a`` (n,) as this side computes with it: ``float(a[0])`` on a one-joint side (numpy
+        arithmetic on a 1-element array costs several times a Python float operation, and the
+        papers' 1-DOF rigs are most of the shipped cases), else ``a`` itself (not a copy)."""
+        return float(a[0]) if self.n == 1 else a
 
     def tip_force(self) -> np.ndarray:
         """The interaction force at the tip (3,), world axes, N, in the module docstring's

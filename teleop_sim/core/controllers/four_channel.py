@@ -236,34 +236,38 @@ class _Side(SiteController):
         self.dz = dz is not None and dz.side in ("both", side)
         self.d_pos = dz.pos if dz is not None else 0.0
         self.d_neg = (dz.neg if dz.neg is not None else dz.pos) if dz is not None else 0.0
-        self._in = (peer["x"], peer["xd"], peer["f"])
-        self._out = (layout["x"], layout["xd"], layout["f"])
-        self.scalar = self.n == 1
-        self.f_ext = np.zeros(self.n)
+        # where x, ẋ, f start in the received and in the sent packet (each n wide)
+        self._in = (peer["x"].start, peer["xd"].start, peer["f"].start)
+        self._out = (layout["x"].start, layout["xd"].start, layout["f"].start)
         # Delgado's f_h and f_e both push *on* the arm: the base's convention (operator on
         # master) on the master, its negative on the slave (environment on slave) — i.e. minus
         # the force the arm exerts on its hand/tool, −force_world, on both sides
-        self._f1 = JointForce(self.view, -1.0) if self.scalar else None
+        self._f1 = JointForce(self.view, -1.0) if self.n == 1 else None
         self.add_traces("f_ext", "tau_cmd")
+        # (rows, n) views of the trace buffers, written joint by joint (one joint: (rows, 1))
+        rows = self.ctx.n_ticks
+        self._tr_f = self.traces["f_ext"].reshape(rows, -1)
+        self._tr_u = self.traces["tau_cmd"].reshape(rows, -1)
 
-    def _external(self) -> np.ndarray:
+    def _external(self) -> list[float]:
+        """f_h (master) or f_e (slave) per joint (the cheap one-joint reader, else Jᵀ of
+        −force_world)."""
         if self._f1 is not None:
-            self.f_ext[0] = self._f1()
-        else:
-            self.f_ext[:] = self.view.generalized(-self.view.force_world())
-        return self.f_ext
+            return [self._f1()]
+        return self.view.generalized(-self.view.force_world()).tolist()
 
     def reset(self) -> None:
         super().reset()
         if self._ref_kind == "initial":
             self.q_ref[:] = self.view.q  # the pose the run starts from
-        self._x_v = np.zeros(self.n)  # q − q_ref (vector path)
-        self._q0 = float(self.q_ref[0])
+        self._q_ref = self.q_ref.tolist()
+        self._x = [0.0] * self.n  # x = q − q_ref of the last measure, per joint
+        self._v = [0.0] * self.n
+        self._fe = [0.0] * self.n
         # the first packets carry only the local part of the force (the remote terms need a
         # packet). For γ-4C that is exactly the self-consistent rest value at q0 (the remote
         # terms cancel: f_m = −K x_m(0)); for FP/3C-ii it lacks K x_s(0), a one-off pulse.
-        self.u_remote = np.zeros(self.n)  # remote terms of the last command (inbox-based)
-        self._r = 0.0  # the same, scalar path
+        self._r = [0.0] * self.n  # remote terms of the last command, per joint
         self._measured = -1
         self.measure(-1, 0.0)
 
@@ -280,62 +284,38 @@ class _Side(SiteController):
         self._measured = k
         ox, ov, of = self._out
         out = self.outbox
-        if self.scalar:
-            x = float(self.view.q[0]) - self._q0
-            v = float(self.view.qd[0])
-            fe = self._f1()  # type: ignore[misc]
+        xs, vs, fes = self.view.q.tolist(), self.view.qd.tolist(), self._external()
+        # the law on per-joint Python floats, for any joint count (as in pd)
+        for j in range(self.n):
+            x = xs[j] - self._q_ref[j]
+            v, fe = vs[j], fes[j]
             loc = self.lp * x + self.lv * v + self.cx * fe
-            self._x, self._v, self._fe, self._loc = x, v, fe, loc
-            out[ox.start] = x
-            out[ov.start] = v
+            self._x[j] = x
+            out[ox + j] = x
+            out[ov + j] = v
             # before the first step there is no remote part (reset's packet: fe + loc exactly)
-            plant = fe + loc + self._r if self._measured > 0 else fe + loc
-            out[of.start] = plant if self.send_plant else fe
-            return
-        q = np.subtract(self.view.q, self.q_ref, out=self._x_v)
-        qd = self.view.qd
-        f_ext = self._external()
-        self._loc_v = self.lp * q + self.lv * qd + self.cx * f_ext
-        out[ox] = q
-        out[ov] = qd
-        if not self.send_plant:
-            out[of] = f_ext
-        elif self._measured > 0:
-            out[of] = f_ext + self._loc_v + self.u_remote
-        else:
-            out[of] = f_ext + self._loc_v
+            plant = fe + loc + self._r[j] if k > 0 else fe + loc
+            out[of + j] = plant if self.send_plant else fe
+        self._v, self._fe = vs, fes
 
     def step(self, k: int, t: float, inbox: np.ndarray) -> None:
         if self._measured != k:
             self.measure(k, t)
         ix, iv, if_ = self._in
         of = self._out[2]
-        out = self.outbox
-        if self.scalar:
-            x, v, fe = self._x, self._v, self._fe
-            xr, vr, fr = float(inbox[ix.start]), float(inbox[iv.start]), float(inbox[if_.start])
+        rx = inbox.tolist()
+        row = k - self.ctx.k0
+        for j in range(self.n):
+            x, v, fe = self._x[j], self._v[j], self._fe[j]
+            xr, vr, fr = rx[ix + j], rx[iv + j], rx[if_ + j]
             # eqs (5)/(6) summed in one fixed order; the remote part is kept for measure()
             u = (self.lp * x + self.lv * v + self.rp * xr + self.rv * vr + self.cf * fr
                  + self.cx * fe)
-            self._r = self.rp * xr + self.rv * vr + self.cf * fr
-            self.tau[0] = deadzone_compensate(u, self.d_pos, self.d_neg) if self.dz else u
-            out[of.start] = fe + u if self.send_plant else fe
-            self.traces["f_ext"][k - self.ctx.k0] = fe
-            self.traces["tau_cmd"][k - self.ctx.k0] = u
-            return
-        f_ext = self.f_ext
-        q, qd = self._x_v, self.view.qd  # x = q − q_ref as measured
-        xr, vr, fr = inbox[ix], inbox[iv], inbox[if_]
-        u = (self.lp * q + self.lv * qd + self.rp * xr + self.rv * vr + self.cf * fr
-             + self.cx * f_ext)
-        self.u_remote[:] = self.rp * xr + self.rv * vr + self.cf * fr
-        if self.dz:
-            self.tau[:] = np.where(u > 0, u + self.d_pos, np.where(u < 0, u - self.d_neg, 0.0))
-        else:
-            self.tau[:] = u
-        out[of] = f_ext + u if self.send_plant else f_ext
-        self.traces["f_ext"][k - self.ctx.k0] = f_ext
-        self.traces["tau_cmd"][k - self.ctx.k0] = u
+            self._r[j] = self.rp * xr + self.rv * vr + self.cf * fr
+            self.tau[j] = deadzone_compensate(u, self.d_pos, self.d_neg) if self.dz else u
+            self.outbox[of + j] = fe + u if self.send_plant else fe
+            self._tr_f[row, j] = fe
+            self._tr_u[row, j] = u
 
 
 def _linear(params: FourChannelParams, plant: tuple[float, float, float, float], T1: float,

@@ -94,11 +94,8 @@ class _PDSide(SiteController):
         self._pqd = peer["qd"]
         self._q = layout["q"]
         self._qd = layout["qd"]
-        self.scalar = self.n == 1
-        if self.scalar:
-            self.k0, self.d10, self.d20 = float(K[0]), float(D1[0]), float(D2[0])
-        # per-joint Python floats: for the papers' 2-3 joint arms a float loop is ~3x cheaper
-        # than numpy arithmetic on 2-vectors
+        # the law on per-joint Python floats, for any joint count: on the papers' 1-3 joint
+        # arms a float loop is cheaper than numpy arithmetic on short vectors
         self._gains = [(float(K[j]), float(D1[j]), float(D2[j])) for j in range(self.n)]
         self._pq0, self._pqd0 = self._pq.start, self._pqd.start
 
@@ -115,24 +112,16 @@ class _PDSide(SiteController):
     def step(self, k: int, t: float, inbox: np.ndarray) -> None:
         q = self.view.q
         qd = self.view.qd
-        if self.scalar:
-            # Python floats: ~5x cheaper than 1-element numpy arithmetic in the hot loop
-            x = float(q[0])
-            v = float(qd[0])
-            xr = self.peer_scale * float(inbox[self._pq.start])
-            vr = self.peer_scale * float(inbox[self._pqd.start])
-            self.tau[0] = self.k0 * (xr - x) + self.d20 * (vr - v) - self.d10 * v
-        else:
-            scale = self.peer_scale
-            xs, vs, rx = q.tolist(), qd.tolist(), inbox.tolist()
-            pq0, pqd0 = self._pq0, self._pqd0
-            tau = self.tau
-            j = 0
-            for kj, d1j, d2j in self._gains:
-                v = vs[j]
-                tau[j] = kj * (scale * rx[pq0 + j] - xs[j]) + d2j * (scale * rx[pqd0 + j] - v) \
-                    - d1j * v
-                j += 1
+        scale = self.peer_scale
+        xs, vs, rx = q.tolist(), qd.tolist(), inbox.tolist()
+        pq0, pqd0 = self._pq0, self._pqd0
+        tau = self.tau
+        j = 0
+        for kj, d1j, d2j in self._gains:  # eqs 19-20, joint j
+            v = vs[j]
+            tau[j] = kj * (scale * rx[pq0 + j] - xs[j]) + d2j * (scale * rx[pqd0 + j] - v) \
+                - d1j * v
+            j += 1
         self.outbox[self._q] = q
         self.outbox[self._qd] = qd
 

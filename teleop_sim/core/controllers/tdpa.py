@@ -40,6 +40,7 @@ Traces (both sides, besides the inner scheme's own): ``tdpa_W`` (J), ``tdpa_beta
 
 from __future__ import annotations
 
+import operator
 from typing import Any, Literal
 
 import numpy as np
@@ -145,7 +146,8 @@ class TDPASide(SiteController):
         for name in ("tdpa_W", "tdpa_beta", "tdpa_E_in", "tdpa_E_out"):
             self.traces[name] = np.zeros(n)
         self._tr = [self.traces[n] for n in ("tdpa_W", "tdpa_beta", "tdpa_E_in", "tdpa_E_out")]
-        self.scalar = self.n == 1
+        # the power τ·q̇ and |q̇|² of base.values' floats or arrays
+        self._dot = operator.mul if self.n == 1 else _dot_joints
 
     def reset(self) -> None:
         super().reset()
@@ -164,16 +166,10 @@ class TDPASide(SiteController):
         inner = self.inner
         inner.step(k, t, inbox[: self.w_in])
         dt = self.dt
-        if self.scalar:
-            tau = float(inner.tau[0])
-            v = float(self.view.qd[0])
-            power = -tau * v
-            v2 = v * v
-        else:
-            tau_a = inner.tau
-            v_a = self.view.qd
-            power = -float(tau_a @ v_a)
-            v2 = float(v_a @ v_a)
+        tau = self.values(inner.tau)
+        v = self.values(self.view.qd)
+        power = -self._dot(tau, v)
+        v2 = self._dot(v, v)
         e_peer = float(inbox[self._e_peer])
         beta = 0.0
         out = -power * dt if power < 0.0 else 0.0
@@ -186,13 +182,7 @@ class TDPASide(SiteController):
                     beta = self.max_beta
                 power += beta * v2
                 out = -power * dt if power < 0.0 else 0.0
-        if beta > 0.0:
-            if self.scalar:
-                self.tau[0] = tau - beta * v
-            else:
-                np.subtract(inner.tau, beta * self.view.qd, out=self.tau)
-        else:
-            self.tau[:] = inner.tau
+        self.tau[:] = tau - beta * v if beta > 0.0 else tau
         if power > 0.0:
             self.E_in += power * dt
         self.E_out += out
@@ -203,6 +193,11 @@ class TDPASide(SiteController):
         tr[1][k - self.ctx.k0] = beta
         tr[2][k - self.ctx.k0] = self.E_in
         tr[3][k - self.ctx.k0] = self.E_out
+
+
+def _dot_joints(a: np.ndarray, b: np.ndarray) -> float:
+    """a · b of two (n,) joint vectors."""
+    return float(a @ b)
 
 
 @register("tdpa", TDPAParams, linear_refusal=(

@@ -61,7 +61,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field
@@ -112,59 +112,41 @@ class WaveMaster(SiteController):
         self._v = peer["v"]
         self._u = layout["u"]
         self.add_traces("u", "v", "F", "power")
-        self.scalar = self.n == 1
         self.dt = ctx.dt
         self.integral = p.drift == "wave_integral"
         if self.integral:
             self._V, self._U = peer["V"], layout["U"]
-        self.U = np.zeros(self.n)  # Σ u Δt sent so far
+        self.U: Any = 0.0  # Σ u Δt sent so far (base.values: a float or (n,))
         self.V_prev = np.zeros(self.n)  # the last received Σ v Δt
 
     def reset(self) -> None:
         super().reset()
         # the slave at rest sends v = 0 until its first packet arrives
         self.outbox[self._u] = self.r * self.view.qd
-        self.U[:] = 0.0
+        self.U = self.values(np.zeros(self.n))
         self.V_prev[:] = 0.0
         if self.integral:
             self.outbox[self._U] = 0.0
 
     def step(self, k: int, t: float, inbox: np.ndarray) -> None:
-        tr = self.traces
-        if self.scalar:
-            xd = float(self.view.qd[0])
-            if self.integral:
-                v = float(_wave_from_integral(inbox[self._V], self.V_prev, self.dt)[0])
-            else:
-                v = float(inbox[self._v.start])
-            F = self.b * xd - self.r * v
-            u = self.r * xd - v
-            self.tau[0] = -F - self.B_m * xd
-            self.outbox[self._u.start] = u
-            if self.integral:
-                self.U[0] += u * self.dt
-                self.outbox[self._U.start] = self.U[0]
-            tr["u"][k - self.ctx.k0] = u
-            tr["v"][k - self.ctx.k0] = v
-            tr["F"][k - self.ctx.k0] = F
-            tr["power"][k - self.ctx.k0] = F * xd
-            return
-        xd = self.view.qd
+        # one law for any joint count: floats on one joint, (n,) arrays otherwise (base.values)
+        xd = self.values(self.view.qd)
         if self.integral:
-            v = _wave_from_integral(inbox[self._V], self.V_prev, self.dt)
+            v = self.values(_wave_from_integral(inbox[self._V], self.V_prev, self.dt))
         else:
-            v = inbox[self._v]
+            v = self.values(inbox[self._v])
         F = self.b * xd - self.r * v
         u = self.r * xd - v
         self.tau[:] = -F - self.B_m * xd
         self.outbox[self._u] = u
         if self.integral:
-            self.U += u * self.dt
+            self.U = self.U + u * self.dt
             self.outbox[self._U] = self.U
-        tr["u"][k - self.ctx.k0] = u
-        tr["v"][k - self.ctx.k0] = v
-        tr["F"][k - self.ctx.k0] = F
-        tr["power"][k - self.ctx.k0] = F * xd
+        row, tr = k - self.ctx.k0, self.traces
+        tr["u"][row] = u
+        tr["v"][row] = v
+        tr["F"][row] = F
+        tr["power"][row] = F * xd
 
 
 class WaveSlave(SiteController):
@@ -180,58 +162,31 @@ class WaveSlave(SiteController):
         self.dt = ctx.dt
         self._u = peer["u"]
         self._v = layout["v"]
-        self.x_des = np.zeros(self.n)
+        self.x_des: Any = 0.0  # the slave's desired position (base.values: a float or (n,))
         self.add_traces("u", "v", "F", "xd_des", "x_des", "power")
-        self.scalar = self.n == 1
-        self._xs = 0.0
         self.integral = p.drift == "wave_integral"
         if self.integral:
             self._U, self._V = peer["U"], layout["V"]
-        self.V = np.zeros(self.n)  # Σ v Δt sent so far
+        self.V: Any = 0.0  # Σ v Δt sent so far (base.values: a float or (n,))
         self.U_prev = np.zeros(self.n)  # the last received Σ u Δt
 
     def reset(self) -> None:
         super().reset()
-        self.x_des[:] = self.view.q
-        self._xs = float(self.view.q[0])
+        self.x_des = self.values(self.view.q.copy())
         self.outbox[self._v] = 0.0
-        self.V[:] = 0.0
+        self.V = self.values(np.zeros(self.n))
         self.U_prev[:] = 0.0
         if self.integral:
             self.outbox[self._V] = 0.0
 
     def step(self, k: int, t: float, inbox: np.ndarray) -> None:
-        tr = self.traces
-        if self.scalar:
-            x = float(self.view.q[0])
-            xd = float(self.view.qd[0])
-            if self.integral:
-                u = float(_wave_from_integral(inbox[self._U], self.U_prev, self.dt)[0])
-            else:
-                u = float(inbox[self._u.start])
-            xs = self._xs
-            F = (self.B * (self.r * u / self.b - xd) + self.K * (xs - x)) / self.den
-            w = (self.r * u - F) / self.b
-            v = u - 2.0 * F / self.r
-            self.tau[0] = F
-            self.outbox[self._v.start] = v
-            if self.integral:
-                self.V[0] += v * self.dt
-                self.outbox[self._V.start] = self.V[0]
-            tr["u"][k - self.ctx.k0] = u
-            tr["v"][k - self.ctx.k0] = v
-            tr["F"][k - self.ctx.k0] = F
-            tr["xd_des"][k - self.ctx.k0] = w
-            tr["x_des"][k - self.ctx.k0] = xs
-            tr["power"][k - self.ctx.k0] = F * w
-            self._xs = xs + self.dt * w
-            return
-        x = self.view.q
-        xd = self.view.qd
+        # one law for any joint count: floats on one joint, (n,) arrays otherwise (base.values)
+        x = self.values(self.view.q)
+        xd = self.values(self.view.qd)
         if self.integral:
-            u = _wave_from_integral(inbox[self._U], self.U_prev, self.dt)
+            u = self.values(_wave_from_integral(inbox[self._U], self.U_prev, self.dt))
         else:
-            u = inbox[self._u]
+            u = self.values(inbox[self._u])
         xs = self.x_des
         F = (self.B * (self.r * u / self.b - xd) + self.K * (xs - x)) / self.den
         w = (self.r * u - F) / self.b
@@ -239,15 +194,16 @@ class WaveSlave(SiteController):
         self.tau[:] = F
         self.outbox[self._v] = v
         if self.integral:
-            self.V += v * self.dt
+            self.V = self.V + v * self.dt
             self.outbox[self._V] = self.V
-        tr["u"][k - self.ctx.k0] = u
-        tr["v"][k - self.ctx.k0] = v
-        tr["F"][k - self.ctx.k0] = F
-        tr["xd_des"][k - self.ctx.k0] = w
-        tr["x_des"][k - self.ctx.k0] = xs
-        tr["power"][k - self.ctx.k0] = F * w
-        xs += self.dt * w
+        row, tr = k - self.ctx.k0, self.traces
+        tr["u"][row] = u
+        tr["v"][row] = v
+        tr["F"][row] = F
+        tr["xd_des"][row] = w
+        tr["x_des"][row] = xs
+        tr["power"][row] = F * w
+        self.x_des = xs + self.dt * w
 
 
 def _linear(params: WaveParams, plant: tuple[float, float, float, float], T1: float,
