@@ -237,18 +237,59 @@ def test_sinusoidal_steady_state_matches_the_two_port(case: str) -> None:
     assert np.all(np.abs(np.array(sim) - ref) < 0.015 * np.abs(ref))
 
 
-def test_two_port_kernel_agrees_with_the_analysis_builder() -> None:
-    """For static controllers the family delegates to analysis.delgado_4c; its own kernel
-    (used for PD controllers / the external exchange) must give the same two-port there."""
+def _reference_kernel(params: FourChannelParams, T1: float, T2: float):
+    """An independent writing of eqs (5)-(6) (plant forces) and of Appendix B (external forces)
+    with C(s) = kp + kv s, variables [I1, I2, V1, V2] = [s x_m, −s x_s, f_h, −f_e]."""
+    g = params.gains
+
+    def c(name, s):
+        kp, kv = g[name]
+        return kp + kv * s
+
+    def kernel(s):
+        pm = ps = M * s**2 + B * s
+        e1, e2 = np.exp(-s * T1), np.exp(-s * T2)
+        c2, c3, c5, c6 = (g[n][0] for n in ("C2", "C3", "C5", "C6"))
+        ker = np.zeros((s.size, 2, 4), dtype=complex)
+        ker[:, 0, 0] = (pm + c("C_m", s)) / s
+        ker[:, 1, 1] = -(ps + c("C_s", s)) / s
+        ker[:, 0, 2] = -(1.0 + c6)
+        ker[:, 1, 3] = 1.0 + c5
+        if params.exchange == "plant":
+            ker[:, 0, 1] = -(c("C4", s) + c2 * ps) * e2 / s
+            ker[:, 1, 0] = -(c("C1", s) + c3 * pm) * e1 / s
+        else:
+            ker[:, 0, 1] = -c("C4", s) * e2 / s
+            ker[:, 0, 3] = -c2 * e2
+            ker[:, 1, 0] = -c("C1", s) * e1 / s
+            ker[:, 1, 2] = -c3 * e1
+        return ker
+
+    return kernel
+
+
+@pytest.mark.parametrize("exchange", ["plant", "external"])
+@pytest.mark.parametrize("preset", ["PE", "3C-ii", "gamma-4C", "custom-pd"])
+def test_two_port_equals_an_independent_kernel(preset: str, exchange: str) -> None:
+    """The family's two-port (analysis.delgado_4c with its constants, PD velocity parts and
+    exchange) against eqs (5)-(6) / Appendix B written out again here: equal to 1e-12 (the same
+    algebra, in another order; the comparison is of the kernels, before any 2×2 solve)."""
     w = np.geomspace(0.1, 1e3, 40)
-    for preset in ("PE", "3C-ii", "gamma-4C"):
-        params = FourChannelParams(**{k: v for k, v in _controller(preset).items()
-                                      if k != "kind"})
+    if preset == "custom-pd":
+        table = {"preset": "custom", "C_m": {"kp": 3.0, "kv": 0.4}, "C_s": {"kp": 2.0, "kv": 0.5},
+                 "C1": {"kp": 2.0, "kv": 0.5}, "C4": {"kp": -3.0, "kv": -0.4}, "C2": 0.8,
+                 "C3": 1.0, "C5": -0.2, "C6": 0.1}
+    else:
+        table = {k: v for k, v in _controller(preset).items() if k != "kind"}
+    params = FourChannelParams(**table, exchange=exchange)
+    model = two_port(params, Plant(M, B), T1=0.02, T2=0.05)
+    s = 1j * w
+    np.testing.assert_allclose(model.kernel_fn(s), _reference_kernel(params, 0.02, 0.05)(s),
+                               rtol=1e-12, atol=1e-12)
+    if preset != "custom-pd" and exchange == "plant":  # the analysis' own scheme builder
         ref = delgado_4c(**delgado_scheme_gains(preset, K=K, gamma=params.gamma),
                          M_m=M, B_m=B, T1=0.02, T2=0.05)
-        own = two_port(params, Plant(M, B), T1=0.02, T2=0.05, use_analysis=False)
-        assert own.extra.get("exchange") == "plant"  # the module's own kernel was used
-        np.testing.assert_allclose(own.hybrid(w), ref.hybrid(w), rtol=1e-9)
+        np.testing.assert_allclose(model.hybrid(w), ref.hybrid(w), rtol=1e-9)
 
 
 def test_multi_joint_laws_on_recorded_signals() -> None:

@@ -73,17 +73,23 @@ def delgado_4c(
     M_m: float, B_m: float, M_s: float | None = None, B_s: float | None = None,
     C5: float = 0.0, C6: float = 0.0, T1: float = 0.0, T2: float = 0.0,
     gamma: float | None = None, scheme: str = "", label: str = "",
+    kv: dict[str, float] | None = None, exchange: str = "plant",
 ) -> LinearTeleoperator:
     """Two-port of the generic 4C scheme (eqs. 5-6) with constant delays T1 (m → s), T2 (s → m).
 
     Parameters (keyword only; the TOML keys): C1..C6, C_m, C_s the controller constants of eqs.
     (5)-(6); M_m, B_m, M_s, B_s the plants P = M s² + B s (slave defaults to the master); T1,
     T2 [s]; ``gamma`` and ``scheme`` are only recorded (for :func:`delgado_gamma_min`).
+    ``kv`` gives the position controllers a velocity part, C(s) = C + kv·s, for any of C1, C4,
+    C_m, C_s (the family's PD controllers); ``exchange = "external"`` sends the measured
+    external forces instead of the plant forces (Appendix B).
 
     Kernel (variables [I1, I2, V1, V2] = [s x_m, −s x_s, f_h, −f_e])::
 
-        (P_m + C_m) X_m + (C_4 + C_2 P_s) e^{−sT2} X_s = (1 + C_6) F_h
-        (P_s + C_s) X_s − (C_1 + C_3 P_m) e^{−sT1} X_m = (1 + C_5) F_e
+        plant:    (P_m + C_m) X_m + (C_4 + C_2 P_s) e^{−sT2} X_s = (1 + C_6) F_h
+                  (P_s + C_s) X_s − (C_1 + C_3 P_m) e^{−sT1} X_m = (1 + C_5) F_e
+        external: (P_m + C_m) X_m + C_4 e^{−sT2} X_s = (1 + C_6) F_h − C_2 e^{−sT2} F_e
+                  (P_s + C_s) X_s − C_1 e^{−sT1} X_m = (1 + C_5) F_e + C_3 e^{−sT1} F_h
     """
     g = {n: v.real(n, x) for n, x in zip(_GAINS, (C1, C2, C3, C4, C5, C6, C_m, C_s), strict=True)}
     mm, bm = v.positive("M_m", M_m), v.nonneg("B_m", B_m)
@@ -94,15 +100,33 @@ def delgado_4c(
     if gamma is not None:
         params["gamma"] = v.real("gamma", gamma)
 
+    velocity = {n: v.real(f"kv.{n}", x) for n, x in (kv or {}).items()}
+    unknown = sorted(set(velocity) - {"C1", "C4", "C_m", "C_s"})
+    if unknown:
+        raise ConfigError(f"kv: found {unknown}; expected velocity parts of C1, C4, C_m, C_s")
+    if exchange not in ("plant", "external"):
+        raise ConfigError(f"exchange = {exchange!r}; expected 'plant' or 'external'")
+    params.update({f"{n}_kv": x for n, x in velocity.items()})
+
+    def c(name: str, s: np.ndarray) -> np.ndarray | float:
+        return g[name] + velocity[name] * s if name in velocity else g[name]
+
     def kernel(s: np.ndarray) -> np.ndarray:
         pm, ps = mm * s**2 + bm * s, ms * s**2 + bs * s
+        e1, e2 = np.exp(-s * t1), np.exp(-s * t2)
         ker = np.zeros((s.size, 2, 4), dtype=complex)
-        ker[:, 0, 0] = (pm + g["C_m"]) / s
-        ker[:, 0, 1] = -(g["C4"] + g["C2"] * ps) * np.exp(-s * t2) / s
+        ker[:, 0, 0] = (pm + c("C_m", s)) / s
         ker[:, 0, 2] = -(1.0 + g["C6"])
-        ker[:, 1, 0] = -(g["C1"] + g["C3"] * pm) * np.exp(-s * t1) / s
-        ker[:, 1, 1] = -(ps + g["C_s"]) / s
+        ker[:, 1, 1] = -(ps + c("C_s", s)) / s
         ker[:, 1, 3] = 1.0 + g["C5"]
+        if exchange == "plant":
+            ker[:, 0, 1] = -(c("C4", s) + g["C2"] * ps) * e2 / s
+            ker[:, 1, 0] = -(c("C1", s) + g["C3"] * pm) * e1 / s
+        else:  # Appendix B: the received force is the other side's measured external force
+            ker[:, 0, 1] = -c("C4", s) * e2 / s
+            ker[:, 0, 3] = -g["C2"] * e2
+            ker[:, 1, 0] = -c("C1", s) * e1 / s
+            ker[:, 1, 2] = -g["C3"] * e1
         return ker
 
     name = scheme or "4C"
@@ -111,7 +135,7 @@ def delgado_4c(
         hybrid_poles_ok=None,
         hybrid_poles_note="not decided (Delgado's criterion is the μ-test, not Llewellyn's)",
         label=label or (f"{name} (γ={gamma:g})" if gamma is not None else name),
-        extra={"scheme": scheme},
+        extra={"scheme": scheme, "exchange": exchange},
     )
 
 
@@ -133,13 +157,22 @@ def _require(model: LinearTeleoperator) -> dict[str, float]:
 
 
 def delgado_characteristic_polynomial(model: LinearTeleoperator) -> np.ndarray:
-    """Δ_Λ(s) of eq. (11), coefficients in *ascending* powers of s (length 5)."""
+    """Δ_Λ(s) of eq. (11) (eq. B5 for the external exchange), coefficients in *ascending*
+    powers of s (length 5); valid with the velocity parts ``kv`` too (every C is then of
+    degree <= 1 in s)."""
     p = _require(model)
     pm = np.array([0.0, p["B_m"], p["M_m"]])
     ps = np.array([0.0, p["B_s"], p["M_s"]])
     P = np.polynomial.polynomial
-    a = P.polymul(P.polyadd(pm, [p["C_m"]]), P.polyadd(ps, [p["C_s"]]))
-    b = P.polymul(P.polyadd([p["C1"]], p["C3"] * pm), P.polyadd([p["C4"]], p["C2"] * ps))
+
+    def c(name: str) -> list[float]:
+        return [p[name], p.get(f"{name}_kv", 0.0)]
+
+    a = P.polymul(P.polyadd(pm, c("C_m")), P.polyadd(ps, c("C_s")))
+    if model.extra.get("exchange", "plant") == "plant":
+        b = P.polymul(P.polyadd(c("C1"), p["C3"] * pm), P.polyadd(c("C4"), p["C2"] * ps))
+    else:
+        b = P.polymul(c("C1"), c("C4"))
     out = np.zeros(5)
     c = P.polyadd(a, b)
     out[: c.size] = c

@@ -183,11 +183,6 @@ class FourChannelParams(SpaceOptions):
         """Resolved (kp, kv) of every controller C_m, C_s, C1 ... C6 (kv = 0 for forces)."""
         return dict(self._gains)
 
-    @property
-    def is_static(self) -> bool:
-        """All controllers are constants (no kv·s terms)."""
-        return all(kv == 0.0 for _, kv in self._gains.values())
-
 
 def deadzone_compensate(tau: float, d_pos: float, d_neg: float) -> float:
     """Inverse dead zone DZ(τ; −D_pos, −D_neg) of eq. (22) (scalar)."""
@@ -357,91 +352,28 @@ class Plant:
     B_s: float | None = None
 
 
-def two_port(params: FourChannelParams, plant: Plant, T1: float = 0.0, T2: float = 0.0,
-             *, use_analysis: bool = True) -> LinearTeleoperator:
-    """The 4C two-port with exact delays e^{−sT1}, e^{−sT2} (T in s).
-
-    Port convention of :mod:`teleop_sim.core.analysis.twoport`: [I1, I2, V1, V2] = [ẋ_m, −ẋ_s, f_h,
-    −f_e] (V2 is the force on the environment, minus Delgado's f_e). With static constants and
-    ``exchange = "plant"`` this is :func:`teleop_sim.core.analysis.delgado.delgado_4c` (unless
-    ``use_analysis`` is False); otherwise the kernel is built here from (5)-(6) with
-    C(s) = kp + kv s::
-
-        plant:    (P_m + C_m) X_m + (C_4 + C_2 P_s) e2 X_s = (1 + C_6) F_h
-                  (P_s + C_s) X_s − (C_1 + C_3 P_m) e1 X_m = (1 + C_5) F_e
-        external: (P_m + C_m) X_m + C_4 e2 X_s = (1 + C_6) F_h − C_2 e2 F_e
-                  (P_s + C_s) X_s − C_1 e1 X_m = (1 + C_5) F_e + C_3 e1 F_h
-    """
+def two_port(params: FourChannelParams, plant: Plant, T1: float = 0.0,
+             T2: float = 0.0) -> LinearTeleoperator:
+    """The 4C two-port with exact delays e^{−sT1}, e^{−sT2} (T in s):
+    :func:`teleop_sim.core.analysis.delgado.delgado_4c` with this family's constants, the
+    velocity parts of its PD controllers C(s) = kp + kv·s, and its exchange. Port convention of
+    :mod:`teleop_sim.core.analysis.twoport`: [I1, I2, V1, V2] = [ẋ_m, −ẋ_s, f_h, −f_e] (V2 is
+    the force on the environment, minus Delgado's f_e)."""
     from teleop_sim.core.analysis.delgado import delgado_4c
-    from teleop_sim.core.analysis.model import LinearTeleoperator
 
     g = params.gains
-    ms = plant.M_m if plant.M_s is None else plant.M_s
-    bs = plant.B_m if plant.B_s is None else plant.B_s
-    if use_analysis and params.is_static and params.exchange == "plant":
-        const = {name: kp for name, (kp, _) in g.items()}
-        return delgado_4c(**const, M_m=plant.M_m, B_m=plant.B_m, M_s=ms, B_s=bs, T1=T1, T2=T2,
-                          gamma=params.gamma, scheme=params.preset)
-    if T1 < 0 or T2 < 0:
-        raise ConfigError(f"delays T1 = {T1}, T2 = {T2} s; expected values >= 0")
-
-    def c(name: str, s: np.ndarray) -> np.ndarray:
-        kp, kv = g[name]
-        return kp + kv * s
-
-    def kernel(s: np.ndarray) -> np.ndarray:
-        pm, ps = plant.M_m * s**2 + plant.B_m * s, ms * s**2 + bs * s
-        e1, e2 = np.exp(-s * T1), np.exp(-s * T2)
-        c2, c3, c5, c6 = (g[n][0] for n in ("C2", "C3", "C5", "C6"))
-        ker = np.zeros((s.size, 2, 4), dtype=complex)
-        # variables: X_m = I1/s, X_s = −I2/s, F_h = V1, F_e = −V2
-        ker[:, 0, 0] = (pm + c("C_m", s)) / s
-        ker[:, 1, 1] = -(ps + c("C_s", s)) / s
-        ker[:, 0, 2] = -(1.0 + c6)
-        ker[:, 1, 3] = 1.0 + c5
-        if params.exchange == "plant":
-            ker[:, 0, 1] = -(c("C4", s) + c2 * ps) * e2 / s
-            ker[:, 1, 0] = -(c("C1", s) + c3 * pm) * e1 / s
-        else:
-            ker[:, 0, 1] = -c("C4", s) * e2 / s
-            ker[:, 0, 3] = -c2 * e2
-            ker[:, 1, 0] = -c("C1", s) * e1 / s
-            ker[:, 1, 2] = -c3 * e1
-        return ker
-
-    values = {name: kp for name, (kp, _) in g.items()}
-    values.update({f"{name}_kv": kv for name, (_, kv) in g.items() if name in POSITION_GAINS})
-    values.update(M_m=plant.M_m, B_m=plant.B_m, M_s=ms, B_s=bs, T1=T1, T2=T2)
-    return LinearTeleoperator(
-        family="delgado_4c", params=values, kernel_fn=kernel, T1=T1, T2=T2,
-        hybrid_poles_ok=None,
-        hybrid_poles_note="not decided (Delgado's criterion is the μ-test, not Llewellyn's)",
-        label=f"{params.preset} ({params.exchange} forces)",
-        extra={"scheme": params.preset, "exchange": params.exchange},
-    )
+    return delgado_4c(**{name: kp for name, (kp, _) in g.items()},
+                      kv={name: kv for name, (_, kv) in g.items()
+                          if name in POSITION_GAINS and kv != 0.0},
+                      exchange=params.exchange, M_m=plant.M_m, B_m=plant.B_m,
+                      M_s=plant.M_s, B_s=plant.B_s, T1=T1, T2=T2, gamma=params.gamma,
+                      scheme=params.preset, label=f"{params.preset} ({params.exchange} forces)")
 
 
 def characteristic_polynomial(params: FourChannelParams, plant: Plant) -> np.ndarray:
-    """Zero-delay Δ_Λ(s) (eq. 11 for 'plant', eq. B5 for 'external'), ascending coefficients.
+    """Zero-delay Δ_Λ(s) (eq. 11 for 'plant', eq. B5 for 'external'), ascending coefficients:
+    :func:`teleop_sim.core.analysis.delgado.delgado_characteristic_polynomial` of
+    :func:`two_port`."""
+    from teleop_sim.core.analysis.delgado import delgado_characteristic_polynomial
 
-    Valid for PD controllers too: every C here is a polynomial of degree <= 1 in s.
-    """
-    g = params.gains
-    P = np.polynomial.polynomial
-    ms = plant.M_m if plant.M_s is None else plant.M_s
-    bs = plant.B_m if plant.B_s is None else plant.B_s
-    pm = np.array([0.0, plant.B_m, plant.M_m])
-    ps = np.array([0.0, bs, ms])
-
-    def c(name: str) -> np.ndarray:
-        return np.array(g[name], dtype=float)
-
-    a = P.polymul(P.polyadd(pm, c("C_m")), P.polyadd(ps, c("C_s")))
-    if params.exchange == "plant":
-        b = P.polymul(P.polyadd(c("C1"), g["C3"][0] * pm), P.polyadd(c("C4"), g["C2"][0] * ps))
-    else:
-        b = P.polymul(c("C1"), c("C4"))
-    out = np.zeros(5)
-    sum_ = P.polyadd(a, b)
-    out[: sum_.size] = sum_
-    return out
+    return delgado_characteristic_polynomial(two_port(params, plant))
