@@ -25,11 +25,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any, Protocol
+from typing import Any, ClassVar, Protocol
 
 import mujoco
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
 from teleop_sim.core.config import ConfigModel
 from teleop_sim.core.errors import ConfigError, ModelError
@@ -157,6 +157,21 @@ class _Compliant(_Surface):
     thickness: float = Field(gt=0, description="thickness of the moving plate/block [m]")
     travel: float = Field(gt=0, description="displacement at which it hits its hard stop [m]")
 
+
+class _Layer(_Compliant):
+    """A compliant layer or block that compresses into itself (rubber, sponge): its travel to
+    the hard stop cannot exceed its thickness."""
+
+    _material: ClassVar[str] = "layer"  # named in the error
+
+    @model_validator(mode="after")
+    def _travel_within_thickness(self) -> _Layer:
+        if self.travel > self.thickness:
+            raise ValueError(
+                f"travel = {self.travel} m exceeds thickness = {self.thickness} m; the "
+                f"{self._material} cannot compress by more than its thickness"
+            )
+        return self
 
 
 def compliant_load(cfg: _Compliant, dt: float) -> tuple[Any, str]:

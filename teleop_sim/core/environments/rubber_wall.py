@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import ClassVar, Literal
 
 import mujoco
-from pydantic import Field, model_validator
+from pydantic import Field
 
 from teleop_sim.core.environments.base import (
     _D_NORMAL,
@@ -13,8 +13,8 @@ from teleop_sim.core.environments.base import (
     _D_SIZE,
     Vec2,
     Vec3,
-    _Compliant,
     _element,
+    _Layer,
     _place,
     _set_box,
     _set_contact,
@@ -26,7 +26,7 @@ from teleop_sim.core.environments.base import (
 from teleop_sim.core.environments.registry import register
 
 
-class RubberWall(_Compliant):
+class RubberWall(_Layer):
     """Hard aluminium wall covered with hard rubber (Do & Namerikawa Sec. 6, Case 2).
 
     The paper gives the contact point (0.2828, -0.08) m reached from the planar_2dof start pose
@@ -37,6 +37,7 @@ class RubberWall(_Compliant):
     """
 
     kind: Literal["rubber_wall"] = "rubber_wall"
+    _material: ClassVar[str] = "rubber"
     position: Vec3 = Field((0.2828, -0.08, 0.0), description=_D_POSITION)
     normal: Vec3 = Field((0.0, 1.0, 0.0), description=_D_NORMAL)
     size: Vec2 = Field((0.1, 0.05), description=_D_SIZE)
@@ -45,15 +46,6 @@ class RubberWall(_Compliant):
     damping: float = Field(10.0, ge=0, description="rubber layer damping [N·s/m]")
     thickness: float = Field(0.005, gt=0, description="rubber layer thickness [m]")
     travel: float = Field(0.004, gt=0, description="compression at which it bottoms out [m]")
-
-    @model_validator(mode="after")
-    def _travel_within_layer(self) -> RubberWall:
-        if self.travel > self.thickness:
-            raise ValueError(
-                f"travel = {self.travel} m exceeds thickness = {self.thickness} m; the rubber "
-                "cannot compress by more than its thickness"
-            )
-        return self
 
 
 def _build_rubber_wall(child: mujoco.MjSpec, cfg: RubberWall) -> None:

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import ClassVar, Literal
 
 import mujoco
-from pydantic import Field, model_validator
+from pydantic import Field
 
 from teleop_sim.core.environments.base import (
     _D_NORMAL,
@@ -13,8 +13,8 @@ from teleop_sim.core.environments.base import (
     _D_SIZE,
     Vec2,
     Vec3,
-    _Compliant,
     _element,
+    _Layer,
     _place,
     _set_box,
     _set_contact,
@@ -26,13 +26,14 @@ from teleop_sim.core.environments.base import (
 from teleop_sim.core.environments.registry import register
 
 
-class Sponge(_Compliant):
+class Sponge(_Layer):
     """Dishwashing sponge: compliant block, visibly pushed back (Yokokohji Sec. VII, task 3).
 
     The paper gives no values (chosen, README.md). The block bottoms out at ``travel``.
     """
 
     kind: Literal["sponge"] = "sponge"
+    _material: ClassVar[str] = "sponge"
     position: Vec3 = Field((0.08, 0.0, 0.0), description=_D_POSITION)
     normal: Vec3 = Field((-1.0, 0.0, 0.0), description=_D_NORMAL)
     size: Vec2 = Field((0.045, 0.035), description=_D_SIZE)
@@ -41,15 +42,6 @@ class Sponge(_Compliant):
     damping: float = Field(5.0, ge=0, description="sponge damping [N·s/m]")
     thickness: float = Field(0.03, ge=0.005, description="block thickness [m]")
     travel: float = Field(0.024, gt=0, description="compression at which it bottoms out [m]")
-
-    @model_validator(mode="after")
-    def _travel_within_block(self) -> Sponge:
-        if self.travel > self.thickness:
-            raise ValueError(
-                f"travel = {self.travel} m exceeds thickness = {self.thickness} m; the sponge "
-                "cannot compress by more than its thickness"
-            )
-        return self
 
 
 _SCOUR = 0.003  # thickness of the sponge's green scouring layer (visual only) [m]
