@@ -33,20 +33,15 @@ import mujoco
 import numpy as np
 
 from teleop_sim.core.arms import ArmInfo, load_arm_spec
-from teleop_sim.core.channel.line import build_channel, nominal_delay
+from teleop_sim.core.channel.line import build_channel
 from teleop_sim.core.channel.schedule import LineSchedule
-from teleop_sim.core.controllers import registry
 from teleop_sim.core.controllers.base import (
     ChunkClock,
-    PairContext,
-    ParamError,
-    SiteContext,
     SiteController,
 )
-from teleop_sim.core.errors import ConfigError, ModelError, ScenarioError, TeleopSimError
+from teleop_sim.core.errors import ConfigError, ModelError, ScenarioError
 from teleop_sim.core.operator import Operator
 from teleop_sim.core.scenario import Scenario
-from teleop_sim.core.sensors import sensed_views, wrap_pair
 from teleop_sim.core.world import (
     SLAVE_OFFSET,
     ArmView,
@@ -57,8 +52,13 @@ from teleop_sim.core.world import (
 from teleop_sim.engine.divergence import ContactGuard, Limits, resolve_limits
 from teleop_sim.engine.initial_state import check_initial_state
 from teleop_sim.engine.record import CHUNK_TICKS
-from teleop_sim.engine.resources import check_channel_memory
-from teleop_sim.engine.system import ExternalForce, _all_slide, _build_error_key, _hand_mass
+from teleop_sim.engine.system import (
+    ExternalForce,
+    _build_error_key,
+    _hand_mass,
+    build_external_force,
+    build_pair,
+)
 
 SIDES = ("master", "slave")
 
@@ -264,49 +264,16 @@ class SiteSystem:
                stage: list[str]) -> SiteSystem:
         meta = scenario.scenario
         dt = meta.control_period
-        file = str(scenario.path or "<scenario>")
         world = build_site_world(scenario, side)
         if side == "slave":
             check_initial_state(scenario, world)  # a start already in contact / out of reach
-        stage[0] = "channel"
-        T1 = nominal_delay(scenario.channel.forward, dt, scenario.base_dir)
-        T2 = nominal_delay(scenario.channel.backward, dt, scenario.base_dir)
-        check_channel_memory(scenario, (T1, T2))  # the emulation's ring of packets in flight
-        stage[0] = "sensors"
-        m_view, s_view = sensed_views(scenario.sensors, world.master, world.slave, dt,
-                                      meta.seed)
-        clock = ChunkClock()
-
-        def dyn(spec, info):
-            def factory():
-                from teleop_sim.core.dynamics import ArmDynamics
-
-                return ArmDynamics.from_spec(spec, info)
-
-            return factory
-
+        # the peer's arm is compiled too (never stepped): the families read both arms when they
+        # build, and the peer's initial packet is what this site holds until the first arrives
         m_spec = world.arm_spec if side == "master" else world.peer_arm_spec
         s_spec = world.arm_spec if side == "slave" else world.peer_arm_spec
-        ctx = PairContext(
-            master=SiteContext("master", m_view, dt, chunk_ticks,
-                               dyn(m_spec, world.master_info), clock=clock),
-            slave=SiteContext("slave", s_view, dt, chunk_ticks,
-                              dyn(s_spec, world.slave_info), clock=clock),
-            T1=T1, T2=T2,
-        )
-        stage[0] = "controller"
-        try:
-            # the typed parameters validated at loading (not re-validated here)
-            pair = registry.build(scenario.controller_params(), scenario.controller["kind"], ctx)
-        except (ValueError, TypeError) as exc:
-            if isinstance(exc, TeleopSimError):
-                raise
-            # a per-joint entry or a gain that does not fit the arm names its own key
-            key = "controller" + (f".{exc.key}" if isinstance(exc, ParamError) else "")
-            raise ScenarioError(str(exc), file=file, key=key) from None
-        pair = wrap_pair(pair, m_view, s_view)
-        pair.master.reset()
-        pair.slave.reset()
+        pair, clock, T1, T2 = build_pair(
+            scenario, (world.master, m_spec, world.master_info),
+            (world.slave, s_spec, world.slave_info), chunk_ticks, stage)
         own = pair.master if side == "master" else pair.slave
         peer = pair.slave if side == "master" else pair.master
         peer_initial = peer.outbox.copy()
@@ -329,16 +296,7 @@ class SiteSystem:
                                 base_dir=scenario.base_dir)
         else:
             stage[0] = "slave.external_force"
-            cfg = scenario.slave.external_force
-            profiles = cfg if isinstance(cfg, list) else cfg.force
-            space = "task" if isinstance(cfg, list) else cfg.space
-            mapping = None
-            if profiles and space == "joint" and _all_slide(world.view):
-                jac = world.view.tip_jacobian().copy()
-                mapping = jac @ np.linalg.inv(jac.T @ jac)
-            external = ExternalForce(list(profiles), space, world.view.n, scenario.base_dir,
-                                     mapping)
-            external.block(0, 1, dt)  # a bad profile fails here, at build
+            external = build_external_force(scenario, world.view)
         limits = resolve_limits(scenario, world)
         if side == "slave":
             guard = ContactGuard(world, limits)
@@ -347,7 +305,6 @@ class SiteSystem:
                    site_build=_builds(scenario)[SIDES.index(side)],
                    dt=dt, n_ticks=meta.n_ticks, substeps=meta.substeps, T1=T1, T2=T2,
                    clock=clock, limits=limits,
-                   position_scale=float(getattr(pair, "position_scale", 1.0)),
-                   force_scale=float(getattr(pair, "force_scale", 1.0)),
+                   position_scale=pair.position_scale, force_scale=pair.force_scale,
                    operator=operator, external=external, contact_guard=guard,
                    chunk_ticks=chunk_ticks)

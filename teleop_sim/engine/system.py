@@ -38,7 +38,7 @@ from teleop_sim.core.errors import ConfigError, ModelError, ScenarioError, Teleo
 from teleop_sim.core.operator import Operator, profile_values
 from teleop_sim.core.scenario import Scenario
 from teleop_sim.core.sensors import sensed_views, wrap_pair
-from teleop_sim.core.world import SiteBuild, World, build_world
+from teleop_sim.core.world import ArmView, SiteBuild, World, build_world
 from teleop_sim.engine.divergence import ContactGuard, Limits, resolve_limits
 from teleop_sim.engine.initial_state import check_initial_state
 from teleop_sim.engine.record import CHUNK_TICKS
@@ -121,6 +121,78 @@ class ExternalForce:
         return ext, tau
 
 
+def _dynamics_factory(spec: mujoco.MjSpec, info) -> Callable[[], object]:
+    """The arm's Pinocchio model, built on first use (``SiteContext.dynamics``)."""
+
+    def factory():
+        from teleop_sim.core.dynamics import ArmDynamics
+
+        return ArmDynamics.from_spec(spec, info)
+
+    return factory
+
+
+def build_pair(scenario: Scenario, master: tuple, slave: tuple, rows: int,
+               stage: list[str]) -> tuple[ControllerPair, ChunkClock, float, float]:
+    """The scenario's controller pair on two arms, ready for tick 0, with its trace clock and
+    the nominal delays T1, T2 (s, computed once here).
+
+    ``master`` / ``slave`` are (ArmView, arm MjSpec, ArmInfo) of each side; ``rows`` the trace
+    rows per chunk; ``stage[0]`` is set to the scenario table being built (the key a build error
+    names). Used by the in-process :class:`System` and by a split run's one-site build
+    (:mod:`teleop_sim.engine.site`), so both build the same pair: the delay ring's memory
+    checked, the sensor models' views, the typed parameters validated at loading (not
+    re-validated), the pair wrapped in the sensor models and reset.
+    """
+    dt = scenario.scenario.control_period
+    file = str(scenario.path or "<scenario>")
+    stage[0] = "channel"
+    T1 = nominal_delay(scenario.channel.forward, dt, scenario.base_dir)
+    T2 = nominal_delay(scenario.channel.backward, dt, scenario.base_dir)
+    check_channel_memory(scenario, (T1, T2))  # a ring of the packets in flight
+    stage[0] = "sensors"
+    # the views the controllers read: the arms themselves unless [sensors] gives a side a model
+    m_view, s_view = sensed_views(scenario.sensors, master[0], slave[0], dt,
+                                  scenario.scenario.seed)
+    clock = ChunkClock()  # the trace rows' tick offset, moved by the run per chunk
+    ctx = PairContext(
+        master=SiteContext("master", m_view, dt, rows, _dynamics_factory(*master[1:]),
+                           clock=clock),
+        slave=SiteContext("slave", s_view, dt, rows, _dynamics_factory(*slave[1:]),
+                          clock=clock),
+        T1=T1, T2=T2,
+    )
+    stage[0] = "controller"
+    try:
+        pair = registry.build(scenario.controller_params(), scenario.controller["kind"], ctx)
+    except (ValueError, TypeError) as exc:
+        if isinstance(exc, TeleopSimError):
+            raise
+        # a per-joint entry or a gain that does not fit the arm names its own key
+        key = "controller" + (f".{exc.key}" if isinstance(exc, ParamError) else "")
+        raise ScenarioError(str(exc), file=file, key=key) from None
+    pair = wrap_pair(pair, m_view, s_view)  # refreshes the sensed views before each step
+    pair.master.reset()
+    pair.slave.reset()
+    return pair, clock, T1, T2
+
+
+def build_external_force(scenario: Scenario, slave: ArmView) -> ExternalForce:
+    """The programmed force on the slave's tool (``[slave] external_force``), checked now: a
+    bad profile fails at build, not mid-run."""
+    cfg = scenario.slave.external_force
+    profiles = cfg if isinstance(cfg, list) else cfg.force
+    space = "task" if isinstance(cfg, list) else cfg.space
+    mapping = None
+    if profiles and space == "joint" and _all_slide(slave):
+        # a slide arm's tip Jacobian is constant: F = J (JᵀJ)⁻¹ τ once
+        jac = slave.tip_jacobian().copy()
+        mapping = jac @ np.linalg.inv(jac.T @ jac)
+    external = ExternalForce(list(profiles), space, slave.n, scenario.base_dir, mapping)
+    external.block(0, 1, scenario.scenario.control_period)
+    return external
+
+
 @dataclass
 class System:
     """A scenario built once (see the module doc). Fields are read-only for callers."""
@@ -172,48 +244,13 @@ class System:
                             hand_mass=_hand_mass(scenario, file),
                             environment=scenario.slave.environment)
         check_initial_state(scenario, world)  # a start already in contact / out of reach
-        stage[0] = "channel"
-
-        def dyn(spec, info):
-            def factory():
-                from teleop_sim.core.dynamics import ArmDynamics
-
-                return ArmDynamics.from_spec(spec, info)
-
-            return factory
-
-        T1 = nominal_delay(scenario.channel.forward, dt, scenario.base_dir)
-        T2 = nominal_delay(scenario.channel.backward, dt, scenario.base_dir)
-        # sensor models (teleop_sim.core.sensors): the views the controllers read; the arms
-        # themselves unless [sensors] gives a side a model
-        check_channel_memory(scenario, (T1, T2))  # a ring of the packets in flight
-        stage[0] = "sensors"
-        m_view, s_view = sensed_views(scenario.sensors, world.master, world.slave, dt, meta.seed)
-        clock = ChunkClock()  # the trace rows' tick offset, moved by the run per chunk
-        ctx = PairContext(
-            master=SiteContext("master", m_view, dt, rows,
-                               dyn(world.master_spec, world.master_info), clock=clock),
-            slave=SiteContext("slave", s_view, dt, rows,
-                              dyn(world.slave_spec, world.slave_info), clock=clock),
-            T1=T1, T2=T2,
-        )
-        stage[0] = "controller"
-        try:
-            # the typed parameters validated at loading (not re-validated here)
-            pair = registry.build(scenario.controller_params(), scenario.controller["kind"], ctx)
-        except (ValueError, TypeError) as exc:
-            if isinstance(exc, TeleopSimError):
-                raise
-            # a per-joint entry or a gain that does not fit the arm names its own key
-            key = "controller" + (f".{exc.key}" if isinstance(exc, ParamError) else "")
-            raise ScenarioError(str(exc), file=file, key=key) from None
-        pair = wrap_pair(pair, m_view, s_view)  # refreshes the sensed views before each step
-        pair.master.reset()
-        pair.slave.reset()
+        pair, clock, T1, T2 = build_pair(
+            scenario, (world.master, world.master_spec, world.master_info),
+            (world.slave, world.slave_spec, world.slave_info), rows, stage)
         dim = world.master.n if scenario.operator.space == "joint" else 2
         # nothing built here grows with the duration (the record streams in chunks, the links
         # compute their schedules as they go); only the delay ring grows with the delay bound,
-        # checked above. n_ticks only checks that a trace covers the scenario's duration
+        # checked in build_pair. n_ticks only checks that a trace covers the scenario's duration
         stage[0] = "channel"
         channel = build_channel(
             scenario.channel, dt=dt, n_ticks=n_ticks,
@@ -229,16 +266,7 @@ class System:
         operator = Operator(scenario.operator, dim=dim, dt=dt, n_ticks=rows,
                             base_dir=scenario.base_dir)
         stage[0] = "slave.external_force"
-        cfg = scenario.slave.external_force
-        profiles = cfg if isinstance(cfg, list) else cfg.force
-        space = "task" if isinstance(cfg, list) else cfg.space
-        mapping = None
-        if profiles and space == "joint" and _all_slide(world.slave):
-            jac = world.slave.tip_jacobian().copy()
-            mapping = jac @ np.linalg.inv(jac.T @ jac)
-        external = ExternalForce(list(profiles), space, world.slave.n, scenario.base_dir,
-                                 mapping)
-        external.block(0, 1, dt)  # a bad profile fails here, at build
+        external = build_external_force(scenario, world.slave)
         limits = resolve_limits(scenario, world)
         return cls(scenario=scenario, world=world, controllers=pair, operator=operator,
                    forward=forward, backward=backward, external=external, builds=builds,
