@@ -131,24 +131,34 @@ def env_joint_slice(model) -> slice | None:
     return sensor_slice(model, [f"rec/q/{j}" for j in names]) if names else None
 
 
+def arm_signals(side: str, view: Any, chunk: Chunk, n: int) -> dict[str, np.ndarray]:
+    """One arm's named signals of the chunk's first ``n`` rows (new arrays): ``<side>.q``,
+    ``.qd``, ``.qdd``, ``.tau``, ``.x``, ``.xd`` and the interaction force ``.f`` (2,), ``.f3``
+    (3,), ``.f_joint`` (n,) in the recorded sign (operator on master, slave on environment).
+    Shared by the in-process record and a split run's one-site record."""
+    sd = chunk.sensordata[:n]
+    a: dict[str, np.ndarray] = {}
+    a[f"{side}.q"] = sd[:, view.rec_q].copy()
+    a[f"{side}.qd"] = sd[:, view.rec_qd].copy()
+    a[f"{side}.qdd"] = chunk.qacc[:n, view.dof_slice].copy()
+    a[f"{side}.tau"] = sd[:, view.rec_tau].copy()
+    a[f"{side}.x"] = sd[:, view.rec_tip][:, :2] - view.base[:2]
+    a[f"{side}.xd"] = sd[:, view.vel_adr:view.vel_adr + 2].copy()
+    local = sd[:, view.force_adr:view.force_adr + 3]
+    f_world = (-1.0 if side == "master" else 1.0) * _quat_rotate(sd[:, view.rec_quat], local)
+    a[f"{side}.f"] = f_world[:, :2].copy()
+    a[f"{side}.f3"] = f_world
+    a[f"{side}.f_joint"] = _generalized(view, sd, f_world)
+    return a
+
+
 def chunk_signals(chunk: Chunk, n: int, *, world: Any, dt: float, controllers: Any,
                   operator: Any, env_slice: slice | None) -> dict[str, np.ndarray]:
     """The named signals of the first ``n`` rows of ``chunk`` (new arrays; see module doc)."""
     a: dict[str, np.ndarray] = {"t": (np.arange(n) + chunk.k0) * dt}
-    sign = {"master": -1.0, "slave": 1.0}
     sd = chunk.sensordata[:n]
     for side, view in (("master", world.master), ("slave", world.slave)):
-        a[f"{side}.q"] = sd[:, view.rec_q].copy()
-        a[f"{side}.qd"] = sd[:, view.rec_qd].copy()
-        a[f"{side}.qdd"] = chunk.qacc[:n, view.dof_slice].copy()
-        a[f"{side}.tau"] = sd[:, view.rec_tau].copy()
-        a[f"{side}.x"] = sd[:, view.rec_tip][:, :2] - view.base[:2]
-        a[f"{side}.xd"] = sd[:, view.vel_adr:view.vel_adr + 2].copy()
-        local = sd[:, view.force_adr:view.force_adr + 3]
-        f_world = sign[side] * _quat_rotate(sd[:, view.rec_quat], local)
-        a[f"{side}.f"] = f_world[:, :2].copy()
-        a[f"{side}.f3"] = f_world
-        a[f"{side}.f_joint"] = _generalized(view, sd, f_world)
+        a.update(arm_signals(side, view, chunk, n))
     for line, rx, col, layout, receiver in (
         ("fwd", chunk.rx_fwd, 0, controllers.master.layout, "slave"),
         ("bwd", chunk.rx_bwd, 3, controllers.slave.layout, "master"),

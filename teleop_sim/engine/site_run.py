@@ -42,7 +42,7 @@ from typing import Any, Protocol
 import mujoco
 import numpy as np
 
-from teleop_sim.engine.record import Chunk, MemorySink, _generalized, _quat_rotate, env_joint_slice
+from teleop_sim.engine.record import Chunk, MemorySink, arm_signals, env_joint_slice
 from teleop_sim.engine.run import (
     _BAD_WARNINGS,
     LoopPerception,
@@ -170,17 +170,7 @@ class SiteRun:
         side, view = system.side, system.world.view
         sd = chunk.sensordata[:n]
         a: dict[str, np.ndarray] = {"t": (np.arange(n) + chunk.k0) * system.dt}
-        a[f"{side}.q"] = sd[:, view.rec_q].copy()
-        a[f"{side}.qd"] = sd[:, view.rec_qd].copy()
-        a[f"{side}.qdd"] = chunk.qacc[:n, view.dof_slice].copy()
-        a[f"{side}.tau"] = sd[:, view.rec_tau].copy()
-        a[f"{side}.x"] = sd[:, view.rec_tip][:, :2] - view.base[:2]
-        a[f"{side}.xd"] = sd[:, view.vel_adr:view.vel_adr + 2].copy()
-        local = sd[:, view.force_adr:view.force_adr + 3]
-        f_world = (-1.0 if self._master else 1.0) * _quat_rotate(sd[:, view.rec_quat], local)
-        a[f"{side}.f"] = f_world[:, :2].copy()
-        a[f"{side}.f3"] = f_world
-        a[f"{side}.f_joint"] = _generalized(view, sd, f_world)
+        a.update(arm_signals(side, view, chunk, n))
         rx = chunk.rx_bwd if self._master else chunk.rx_fwd
         layout = system.controller.peer
         for sig in layout.names():
