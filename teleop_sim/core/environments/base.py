@@ -302,6 +302,19 @@ def _set_moving_body(body: mujoco.MjsBody, cfg: _Compliant, half: Vec3, dt: floa
     body.inertia = _box_inertia(mass, half)
 
 
+
+def _place_moving_block(child: mujoco.MjSpec, cfg: _Compliant, frame: str, body: str,
+                        joint: str) -> Vec3:
+    """The common part of a compliant object's build: its frame placed at the surface, its
+    moving body sized (mass at the world's timestep, :func:`plate_mass`) and its slide given
+    the spring-damper and the hard stop. Returns the block's half sizes (m)."""
+    k = cfg.kind
+    _place(_element(child.body, frame, k), cfg)
+    half = (cfg.thickness / 2, cfg.size[0], cfg.size[1])
+    _set_moving_body(_element(child.body, body, k), cfg, half, float(child.option.timestep))
+    _set_slide(_element(child.joint, joint, k), cfg)
+    return half
+
 def surface(build: Callable[[mujoco.MjSpec, Any], None]) -> Callable[..., None]:
     """The ``attach`` of a kind the arm touches (a wall, a plate, a sponge, the peg-in-hole
     wall): ``build(child, cfg)`` sets the file's geometry from the config, then the file is

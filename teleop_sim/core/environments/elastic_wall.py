@@ -16,11 +16,9 @@ from teleop_sim.core.environments.base import (
     Vec3,
     _Compliant,
     _element,
-    _place,
+    _place_moving_block,
     _set_box,
     _set_contact,
-    _set_moving_body,
-    _set_slide,
     compliant_load,
     surface,
 )
@@ -50,10 +48,7 @@ class ElasticWall(_Compliant):
 
 def _build_elastic_wall(child: mujoco.MjSpec, cfg: ElasticWall) -> None:
     k = cfg.kind
-    _place(_element(child.body, "elastic_wall", k), cfg)
-    half = (cfg.thickness / 2, cfg.size[0], cfg.size[1])
-    _set_moving_body(_element(child.body, "plate", k), cfg, half, float(child.option.timestep))
-    _set_slide(_element(child.joint, "slide", k), cfg)
+    half = _place_moving_block(child, cfg, "elastic_wall", "plate", "slide")
     for name in ("plate_visual", "plate_collision"):
         _set_box(_element(child.geom, name, k), half, (half[0], 0.0, 0.0))
     _set_contact(_element(child.geom, "plate_collision", k), cfg.friction)

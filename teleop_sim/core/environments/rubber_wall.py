@@ -15,11 +15,9 @@ from teleop_sim.core.environments.base import (
     Vec3,
     _element,
     _Layer,
-    _place,
+    _place_moving_block,
     _set_box,
     _set_contact,
-    _set_moving_body,
-    _set_slide,
     compliant_load,
     surface,
 )
@@ -50,10 +48,7 @@ class RubberWall(_Layer):
 
 def _build_rubber_wall(child: mujoco.MjSpec, cfg: RubberWall) -> None:
     k = cfg.kind
-    _place(_element(child.body, "rubber_wall", k), cfg)
-    half = (cfg.thickness / 2, cfg.size[0], cfg.size[1])
-    _set_moving_body(_element(child.body, "rubber", k), cfg, half, float(child.option.timestep))
-    _set_slide(_element(child.joint, "compression", k), cfg)
+    half = _place_moving_block(child, cfg, "rubber_wall", "rubber", "compression")
     for name in ("rubber_visual", "rubber_collision"):
         _set_box(_element(child.geom, name, k), half, (half[0], 0.0, 0.0))
     for name in ("backing_visual", "backing_collision"):

@@ -15,11 +15,9 @@ from teleop_sim.core.environments.base import (
     Vec3,
     _element,
     _Layer,
-    _place,
+    _place_moving_block,
     _set_box,
     _set_contact,
-    _set_moving_body,
-    _set_slide,
     compliant_load,
     surface,
 )
@@ -49,11 +47,8 @@ _SCOUR = 0.003  # thickness of the sponge's green scouring layer (visual only) [
 
 def _build_sponge(child: mujoco.MjSpec, cfg: Sponge) -> None:
     k = cfg.kind
-    _place(_element(child.body, "sponge", k), cfg)
+    half = _place_moving_block(child, cfg, "sponge", "block", "compression")
     sy, sz = cfg.size
-    half = (cfg.thickness / 2, sy, sz)
-    _set_moving_body(_element(child.body, "block", k), cfg, half, float(child.option.timestep))
-    _set_slide(_element(child.joint, "compression", k), cfg)
     foam = (cfg.thickness - _SCOUR) / 2
     _set_box(_element(child.geom, "foam_visual", k), (foam, sy, sz), (foam, 0.0, 0.0))
     _set_box(
