@@ -54,7 +54,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from teleop_sim.core.config import ConfigModel
-from teleop_sim.core.controllers.base import ControllerPair, SiteController
+from teleop_sim.core.controllers.base import ControllerPair, SiteController, wrapping_pair
 from teleop_sim.core.errors import ConfigError
 
 BLOCK = 1024  # ticks of noise drawn at once: one generator call per block, not per draw
@@ -270,14 +270,10 @@ def sensed_views(cfg: SensorsConfig, master: Any, slave: Any, dt: float,
 
 def wrap_pair(pair: ControllerPair, master_view: Any, slave_view: Any) -> ControllerPair:
     """Put :class:`SensedSide` around the sides that read a :class:`SensedView` (no-op when
-    none does); keeps the pair's scale attributes."""
+    none does); the pair's declared scales carry over."""
     sides = []
     for ctl, view in ((pair.master, master_view), (pair.slave, slave_view)):
         sides.append(SensedSide(ctl, view) if isinstance(view, SensedView) else ctl)
     if sides[0] is pair.master and sides[1] is pair.slave:
         return pair
-    out = ControllerPair(sides[0], sides[1])
-    for attr in ("position_scale", "force_scale", "inner"):
-        if hasattr(pair, attr):
-            setattr(out, attr, getattr(pair, attr))
-    return out
+    return wrapping_pair(pair, sides[0], sides[1])

@@ -220,11 +220,9 @@ class ControllerPair:
 
 def wrapping_pair(inner: ControllerPair, master: SiteController,
                   slave: SiteController) -> ControllerPair:
-    """A pair of sides that wrap ``inner``'s sides (TDPA, task space): the declared position and
-    force scales carry over from the wrapped pair, which stays reachable as ``pair.inner``."""
-    pair = ControllerPair(master, slave, inner.position_scale, inner.force_scale)
-    pair.inner = inner  # type: ignore[attr-defined]
-    return pair
+    """A pair of sides that wrap ``inner``'s sides (TDPA, task space, sensor models): the
+    declared position and force scales carry over from the wrapped pair."""
+    return ControllerPair(master, slave, inner.position_scale, inner.force_scale)
 
 
 # ----------------------------------------------------------------------------------------------
